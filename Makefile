@@ -1,0 +1,49 @@
+# mvcap: `make demo` runs the main job on a built-in example, `make test` runs the tests.
+# Both create .venv and install what is missing, Debian's libusb-1.0-0 included (Open3D needs it).
+
+SHELL := /bin/bash
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.mvcap-installed
+DEMO := out/demo
+
+.PHONY: demo test lint format bench system-deps clean
+
+demo: $(STAMP)
+	$(BIN)/mvcap synth paper-cg $(DEMO)/paper-cg --force --quiet
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP)
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
+
+bench: $(STAMP)
+	$(BIN)/python -m bench
+
+system-deps:
+	@if ! /sbin/ldconfig -p 2>/dev/null | grep -q 'libusb-1\.0\.so\.0'; then \
+	  if [ "$$(id -u)" = 0 ]; then \
+	    echo "installing Debian's libusb-1.0-0 (Open3D loads it at import)"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libusb-1.0-0 >/dev/null; \
+	  else \
+	    echo "mvcap needs Debian's libusb-1.0-0 for Open3D: run 'sudo apt-get install -y libusb-1.0-0', then make again" >&2; \
+	    exit 1; \
+	  fi; \
+	fi
+
+$(STAMP): pyproject.toml | system-deps
+	@test -n "$(PYTHON)" || { echo "mvcap needs Python >= 3.10 (python3.11 or python3 on PATH)" >&2; exit 1; }
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[test]'
+	@touch $@
+
+clean:
+	rm -rf $(VENV) out build *.egg-info
