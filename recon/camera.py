@@ -1,0 +1,213 @@
+"""The calibrated pinhole camera with OpenCV lens distortion, shared by every stage.
+
+Conventions (the same as OpenCV's):
+
+* world to camera: ``X_cam = R @ X_world + t``, camera looks down +Z, +X right, +Y down;
+* pixel coordinates ``(u, v)`` with the centre of the top-left pixel at ``(0, 0)``;
+* distortion ``(k1, k2, p1, p2, k3, k4, k5, k6)``, the rational model of ``cv2.projectPoints``;
+* metres for every length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import cached_property
+
+import cv2
+import numpy as np
+
+from recon.errors import CalibrationError
+
+N_DIST = 8
+_ORTHO_TOL = 1e-4
+
+
+def as_distortion(dist) -> np.ndarray:
+    """Pad OpenCV distortion coefficients (0, 4, 5 or 8 of them) to ``(8,) float64``."""
+    d = np.asarray(dist if dist is not None else [], dtype=np.float64).ravel()
+    if d.size not in (0, 4, 5, 8):
+        raise CalibrationError(f"expected 0, 4, 5 or 8 distortion coefficients, got {d.size}")
+    return np.concatenate([d, np.zeros(N_DIST - d.size)])
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """A calibrated camera.
+
+    Attributes:
+        name: camera name, unique in a capture (e.g. ``"cam00"``).
+        K: ``(3, 3) float64`` intrinsic matrix in pixels.
+        dist: ``(8,) float64`` OpenCV distortion ``(k1, k2, p1, p2, k3, k4, k5, k6)``.
+        R: ``(3, 3) float64`` world-to-camera rotation.
+        t: ``(3,) float64`` world-to-camera translation, metres.
+        width, height: image size in pixels.
+    """
+
+    name: str
+    K: np.ndarray
+    dist: np.ndarray
+    R: np.ndarray
+    t: np.ndarray
+    width: int
+    height: int
+
+    def __post_init__(self):
+        K = np.asarray(self.K, dtype=np.float64)
+        R = np.asarray(self.R, dtype=np.float64)
+        t = np.asarray(self.t, dtype=np.float64).ravel()
+        where = f"camera {self.name!r}"
+        if K.shape != (3, 3) or R.shape != (3, 3) or t.shape != (3,):
+            raise CalibrationError(f"{where}: K and R must be 3x3 and t of length 3")
+        dist = as_distortion(self.dist)
+        if not all(np.isfinite(a).all() for a in (K, R, t, dist)):
+            raise CalibrationError(f"{where}: calibration holds NaN or infinite values")
+        if (
+            K[0, 0] <= 0
+            or K[1, 1] <= 0
+            or abs(K[2, 2] - 1) > 1e-9
+            or np.any(K[[1, 2, 2], [0, 0, 1]])
+        ):
+            raise CalibrationError(
+                f"{where}: K must be upper triangular with positive focal lengths"
+            )
+        if np.abs(R.T @ R - np.eye(3)).max() > _ORTHO_TOL or np.linalg.det(R) < 0:
+            raise CalibrationError(
+                f"{where}: rotation is not orthonormal (R^T R != I or det(R) < 0)"
+            )
+        if int(self.width) <= 0 or int(self.height) <= 0:
+            raise CalibrationError(
+                f"{where}: image size {self.width}x{self.height} is not positive"
+            )
+        for key, value in (("K", K), ("R", R), ("t", t), ("dist", dist)):
+            value.setflags(write=False)
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "width", int(self.width))
+        object.__setattr__(self, "height", int(self.height))
+
+    # ------------------------------------------------------------------ geometry
+    @property
+    def centre(self) -> np.ndarray:
+        """``(3,) float64`` optical centre in world coordinates, metres."""
+        return -self.R.T @ self.t
+
+    @property
+    def viewing_direction(self) -> np.ndarray:
+        """``(3,) float64`` unit optical axis (+Z of the camera) in world coordinates."""
+        return self.R[2].copy()
+
+    @property
+    def projection_matrix(self) -> np.ndarray:
+        """``(3, 4) float64`` ``K [R | t]`` (ignores distortion)."""
+        return self.K @ np.hstack([self.R, self.t[:, None]])
+
+    @property
+    def is_distorted(self) -> bool:
+        return bool(np.any(self.dist != 0))
+
+    def to_camera(self, points: np.ndarray) -> np.ndarray:
+        """World ``(N, 3)`` points to camera coordinates ``(N, 3) float64``."""
+        return np.asarray(points, dtype=np.float64) @ self.R.T + self.t
+
+    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Project world points into the image.
+
+        Args:
+            points: ``(N, 3)`` world points, metres.
+
+        Returns:
+            ``uv``: ``(N, 2) float64`` pixels, NaN where the point is behind the camera or so far
+            outside the field of view that the distortion polynomial is no longer one-to-one;
+            ``depth``: ``(N,) float64`` camera Z, metres.
+        """
+        pc = self.to_camera(points)
+        depth = pc[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xy = pc[:, :2] / depth[:, None]
+        xy_d = self._distort(xy)
+        valid = (depth > 1e-9) & (np.einsum("ij,ij->i", xy, xy) <= self._max_radius2)
+        uv = xy_d @ self.K[:2, :2].T + self.K[:2, 2]
+        uv[~valid] = np.nan
+        return uv, depth
+
+    def in_image(self, uv: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """``(N,) bool``: pixels inside the image, at least ``margin`` px from its border."""
+        u, v = uv[:, 0], uv[:, 1]
+        with np.errstate(invalid="ignore"):
+            return (
+                (u >= -0.5 + margin)
+                & (u <= self.width - 0.5 - margin)
+                & (v >= -0.5 + margin)
+                & (v <= self.height - 0.5 - margin)
+            )
+
+    def normalized_from_pixels(self, uv: np.ndarray) -> np.ndarray:
+        """Undistort pixels to normalised image coordinates ``(N, 2) float64`` (``x/z, y/z``)."""
+        uv = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
+        if not self.is_distorted:
+            homogeneous = np.concatenate([uv[:, 0], np.ones((len(uv), 1))], axis=1)
+            return np.linalg.solve(self.K, homogeneous.T).T[:, :2]
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
+        return cv2.undistortPoints(uv, self.K, self.dist, criteria=criteria).reshape(-1, 2)
+
+    def pixel_rays(self, uv: np.ndarray) -> np.ndarray:
+        """Unit viewing rays ``(N, 3) float64`` in world coordinates through pixels ``(N, 2)``."""
+        xy = self.normalized_from_pixels(uv)
+        d = np.hstack([xy, np.ones((len(xy), 1))]) @ self.R
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    def backproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """World points ``(N, 3)`` at camera depth ``depth`` ``(N,)`` (metres) on pixels ``uv``."""
+        xy = self.normalized_from_pixels(uv)
+        pc = np.hstack([xy, np.ones((len(xy), 1))]) * np.asarray(depth, dtype=np.float64)[:, None]
+        return (pc - self.t) @ self.R
+
+    # ------------------------------------------------------------------ images
+    def undistorted(self) -> Camera:
+        """The same camera without lens distortion (same ``K``), for undistorted images."""
+        return replace(self, dist=np.zeros(N_DIST))
+
+    def undistort_image(self, image: np.ndarray, interpolation: int = cv2.INTER_LINEAR):
+        """Resample an image of this camera to :meth:`undistorted` (``(H, W[, C])``, any dtype)."""
+        if not self.is_distorted:
+            return image
+        map_x, map_y = self._undistort_maps
+        return cv2.remap(image, map_x, map_y, interpolation, borderMode=cv2.BORDER_CONSTANT)
+
+    # ------------------------------------------------------------------ internals
+    @cached_property
+    def _undistort_maps(self) -> tuple[np.ndarray, np.ndarray]:
+        size = (self.width, self.height)
+        return cv2.initUndistortRectifyMap(self.K, self.dist, None, self.K, size, cv2.CV_32FC1)
+
+    def _distort(self, xy: np.ndarray) -> np.ndarray:
+        if not self.is_distorted:
+            return xy
+        k1, k2, p1, p2, k3, k4, k5, k6 = self.dist
+        x, y = xy[:, 0], xy[:, 1]
+        r2 = x * x + y * y
+        radial = (1 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        return np.stack([xd, yd], axis=1)
+
+    @cached_property
+    def _max_radius2(self) -> float:
+        """Squared normalised radius beyond which :meth:`project` gives NaN.
+
+        Strong barrel distortion folds back on itself outside the image, so far-away points
+        would land in the image by mistake. The limit is 1.5x the radius of the image corners,
+        or the first radius where the distorted radius stops growing if that is smaller.
+        """
+        if not self.is_distorted:
+            return np.inf
+        w, h = self.width - 0.5, self.height - 0.5
+        corners = np.array([[-0.5, -0.5], [w, -0.5], [-0.5, h], [w, h]])
+        limit = 1.5 * np.linalg.norm(self.normalized_from_pixels(corners), axis=1).max()
+        radii = np.linspace(0.0, limit, 2001)[1:]
+        for angle in np.linspace(0.0, np.pi, 8, endpoint=False):
+            direction = np.array([np.cos(angle), np.sin(angle)])
+            rd = np.linalg.norm(self._distort(radii[:, None] * direction), axis=1)
+            folds = np.flatnonzero(np.diff(rd) <= 0)
+            if folds.size:
+                limit = min(limit, radii[folds[0]])
+        return float(limit**2)
