@@ -1,0 +1,126 @@
+"""COLMAP sparse models: read (text or binary, through pycolmap) and write (text).
+
+COLMAP puts the centre of the top-left pixel at (0.5, 0.5); mvcap, like OpenCV, at (0, 0). The
+principal point is shifted by half a pixel on the way in and out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from recon.calibration.common import checked_camera, exception_summary
+from recon.camera import Camera
+from recon.errors import CalibrationError
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+# COLMAP model -> (fx, fy, cx, cy, distortion) from its parameter vector.
+_MODELS = {
+    "SIMPLE_PINHOLE": lambda p: (p[0], p[0], p[1], p[2], []),
+    "PINHOLE": lambda p: (p[0], p[1], p[2], p[3], []),
+    "SIMPLE_RADIAL": lambda p: (p[0], p[0], p[1], p[2], [p[3], 0, 0, 0]),
+    "RADIAL": lambda p: (p[0], p[0], p[1], p[2], [p[3], p[4], 0, 0]),
+    "OPENCV": lambda p: (p[0], p[1], p[2], p[3], p[4:8]),
+    "FULL_OPENCV": lambda p: (p[0], p[1], p[2], p[3], p[4:12]),
+}
+_MODEL_SIZES = {
+    "SIMPLE_PINHOLE": 3,
+    "PINHOLE": 4,
+    "SIMPLE_RADIAL": 4,
+    "RADIAL": 5,
+    "OPENCV": 8,
+    "FULL_OPENCV": 12,
+}
+
+
+def camera_name(image_name: str) -> str:
+    """The camera name of a COLMAP image NAME: the name without an image extension."""
+    path = Path(image_name)
+    return path.with_suffix("").as_posix() if path.suffix.lower() in IMAGE_SUFFIXES else image_name
+
+
+def read_colmap(model_dir: Path) -> list[Camera]:
+    """Read every posed image of a COLMAP model as a camera, sorted by name."""
+    import pycolmap
+
+    model_dir = Path(model_dir)
+    if not model_dir.is_dir():
+        raise CalibrationError(f"{model_dir}: COLMAP model directory not found")
+    try:
+        reconstruction = pycolmap.Reconstruction(str(model_dir))
+    except Exception as exc:  # pycolmap raises plain ValueError/RuntimeError with C++ context
+        raise CalibrationError(
+            f"{model_dir}: not a readable COLMAP model ({exception_summary(exc)})"
+        ) from None
+    cameras = [
+        _camera_of_image(model_dir, reconstruction, image)
+        for image in reconstruction.images.values()
+        if image.has_pose
+    ]
+    if not cameras:
+        raise CalibrationError(f"{model_dir}: the COLMAP model holds no posed images")
+    names = [cam.name for cam in cameras]
+    if len(set(names)) != len(names):
+        raise CalibrationError(f"{model_dir}: several images share a camera name")
+    return sorted(cameras, key=lambda cam: cam.name)
+
+
+def write_colmap_text(cameras: Sequence[Camera], model_dir: Path) -> None:
+    """Write ``cameras.txt``, ``images.txt`` and an empty ``points3D.txt`` (one camera per image).
+
+    The model is PINHOLE without distortion, OPENCV when only k1, k2, p1, p2 are used, else
+    FULL_OPENCV. Image NAMEs are the camera names.
+    """
+    model_dir = Path(model_dir)
+    model_dir.mkdir(parents=True, exist_ok=True)
+    cam_lines, image_lines = (
+        ["# CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]"],
+        ["# IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME", "# POINTS2D[] as (X, Y, POINT3D_ID)"],
+    )
+    for index, cam in enumerate(cameras, start=1):
+        model, params = _colmap_params(cam)
+        cam_lines.append(
+            " ".join([str(index), model, str(cam.width), str(cam.height), *map(repr, params)])
+        )
+        qx, qy, qz, qw = Rotation.from_matrix(cam.R).as_quat()
+        pose = [qw, qx, qy, qz, *cam.t]
+        image_lines += [
+            " ".join([str(index), *(repr(float(v)) for v in pose), str(index), cam.name]),
+            "",
+        ]
+    (model_dir / "cameras.txt").write_text("\n".join(cam_lines) + "\n")
+    (model_dir / "images.txt").write_text("\n".join(image_lines) + "\n")
+    (model_dir / "points3D.txt").write_text("# POINT3D_ID X Y Z R G B ERROR TRACK[]\n")
+
+
+def _camera_of_image(model_dir: Path, reconstruction, image) -> Camera:
+    cam = reconstruction.cameras[image.camera_id]
+    model = cam.model.name
+    params = np.asarray(cam.params, dtype=np.float64)
+    if model not in _MODELS:
+        raise CalibrationError(
+            f"{model_dir}: camera model {model} is not supported (use one of {', '.join(_MODELS)})"
+        )
+    if params.size != _MODEL_SIZES[model]:
+        raise CalibrationError(f"{model_dir}: {model} camera has {params.size} parameters")
+    fx, fy, cx, cy, dist = _MODELS[model](params)
+    K = np.array([[fx, 0.0, cx - 0.5], [0.0, fy, cy - 0.5], [0.0, 0.0, 1.0]])
+    pose = image.cam_from_world() if callable(image.cam_from_world) else image.cam_from_world
+    R, t = pose.rotation.matrix(), np.asarray(pose.translation)
+    return checked_camera(model_dir, camera_name(image.name), K, dist, R, t, cam.width, cam.height)
+
+
+def _colmap_params(cam: Camera) -> tuple[str, list[float]]:
+    (fx, _, cx), (_, fy, cy) = cam.K[0], cam.K[1]
+    if cam.K[0, 1] != 0:
+        raise CalibrationError(f"camera {cam.name!r}: COLMAP cannot store a skewed K")
+    base = [float(fx), float(fy), float(cx) + 0.5, float(cy) + 0.5]
+    if not cam.is_distorted:
+        return "PINHOLE", base
+    if not cam.dist[4:].any():
+        return "OPENCV", base + [float(v) for v in cam.dist[:4]]
+    return "FULL_OPENCV", base + [float(v) for v in cam.dist]
