@@ -1,0 +1,1 @@
+"""mvcap data tools: capture I/O, ingest, synthetic scenes, evaluation, reports, the CLI."""

@@ -1,0 +1,55 @@
+"""The `mvcap` command line: one subcommand per job, one-line errors, no tracebacks."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+from data_tools.commands import info, synth
+from data_tools.errors import CaptureError
+from recon.errors import ReconError
+from tracking.errors import TrackingError
+
+COMMANDS = (synth, info)
+USER_ERRORS = (CaptureError, ReconError, TrackingError)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mvcap",
+        description="Markerless performance capture: calibrated multi-view video in, "
+        "per-frame meshes and a tracked skeleton out.",
+    )
+    parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for command in COMMANDS:
+        command.add_parser(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except USER_ERRORS as exc:
+        print(f"mvcap {args.command}: error: {exc}", file=sys.stderr)
+    except OSError as exc:
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"mvcap {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print(f"mvcap {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: say so in one line, the traceback only on request
+        if args.debug:
+            traceback.print_exc()
+        print(
+            f"mvcap {args.command}: internal error: {type(exc).__name__}: {exc} "
+            "(rerun with --debug for the traceback, and please report it)",
+            file=sys.stderr,
+        )
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,24 @@
+"""`mvcap info CAPTURE`: validate a capture and print its summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from data_tools.capture import load_capture
+from data_tools.summary import capture_summary
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "info",
+        help="validate a capture and summarise it",
+        description="Load and validate a capture directory (calibration, images, masks, skeleton) "
+        "and print cameras, frames, resolution, calibration source and skeleton.",
+    )
+    p.add_argument("capture", type=Path, help="capture directory")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    print(capture_summary(load_capture(args.capture)))
+    return 0

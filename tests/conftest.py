@@ -1,0 +1,26 @@
+"""Shared fixtures: paths to the real recordings and small synthetic captures built once."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+
+@pytest.fixture(scope="session")
+def shared_data() -> Path:
+    """``../shared/data`` beside the repository; its absence is an error, not a skip."""
+    assert SHARED_DATA.is_dir(), f"{SHARED_DATA} is missing: the tests read the real recordings"
+    return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def paper_cg_small(tmp_path_factory) -> Path:
+    """All 19 paper-cg frames, 15 cameras at 320x240: enough to measure phantom and contact."""
+    from data_tools.cli import main
+
+    out = tmp_path_factory.mktemp("synth") / "paper-cg"
+    assert main(["synth", "paper-cg", str(out), "--resolution", "320x240", "--quiet"]) == 0
+    return out
