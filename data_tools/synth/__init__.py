@@ -1,0 +1,1 @@
+"""Synthetic captures with ground truth: the paper's CG benchmark and a capsule humanoid."""

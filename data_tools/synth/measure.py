@@ -1,0 +1,45 @@
+"""Ground-truth measurements of a synthetic frame: gaps between parts and phantom volume."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from data_tools.synth.body import CapsuleBody, Pose
+from data_tools.synth.capsules import segments_distance
+from recon.camera import Camera
+
+
+def part_gap(body: CapsuleBody, pose: Pose, bone_a: int, bone_b: int) -> float:
+    """Smallest surface distance (metres) between two capsules; negative when they overlap."""
+    segments = body.posed_segments(pose)
+    axis_distance = segments_distance(*segments[bone_a], *segments[bone_b])
+    return axis_distance - body.radii[bone_a] - body.radii[bone_b]
+
+
+def phantom_volume(
+    body: CapsuleBody,
+    pose: Pose,
+    cameras: list[Camera],
+    masks: list[np.ndarray],
+    step: float = 0.02,
+    margin: float = 0.02,
+) -> float:
+    """Volume (m^3) of space farther than ``margin`` outside the body yet inside every silhouette.
+
+    This is the part of the visual hull that no camera can carve away: the phantom volume that
+    photo-consistency must flag. Sampled on a grid of ``step`` metres around the body.
+    """
+    joints = body.joints(pose)
+    reach = body.radii.max() + 0.2
+    lo, hi = joints.min(axis=0) - reach, joints.max(axis=0) + reach
+    axes = [np.arange(a, b, step) for a, b in zip(lo, hi)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    for cam, mask in zip(cameras, masks):
+        uv, _ = cam.project(points)
+        inside = cam.in_image(uv)
+        pix = np.rint(uv[inside]).astype(np.int64)
+        keep = np.zeros(len(points), dtype=bool)
+        keep[np.flatnonzero(inside)] = mask[pix[:, 1], pix[:, 0]]
+        points = points[keep]
+    outside = body.signed_distance(points, pose) > margin
+    return float(outside.sum() * step**3)
