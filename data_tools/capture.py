@@ -100,7 +100,8 @@ def load_capture(root: Path) -> Capture:
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
     image_paths = _frame_files(root / "images", required=True)
-    cameras, source = _read_calibration(root, image_paths)
+    sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
+    cameras, source = load_calibration(root, sizes)
     names = [cam.name for cam in cameras]
     _match_folders(root / "images", names, image_paths)
     frames = _common_frames(root / "images", image_paths)
@@ -116,15 +117,20 @@ def load_capture(root: Path) -> Capture:
     return Capture(root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths)
 
 
-def _read_calibration(root: Path, image_paths: dict) -> tuple[list[Camera], str]:
+def load_calibration(
+    root: Path, sizes: dict[str, tuple[int, int]] | None = None
+) -> tuple[list[Camera], str]:
+    """The capture's cameras and where they came from (``"colmap"`` or ``"easymocap"``).
+
+    Args:
+        sizes: ``{camera: (width, height)}`` for EasyMocap files that store no image size.
+    """
+    root = Path(root)
     try:
         if (root / "calibration").is_dir():
             return read_colmap(root / "calibration"), "colmap"
         intri, extri = root / "intri.yml", root / "extri.yml"
         if intri.exists() or extri.exists():
-            sizes = {
-                cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()
-            }
             return read_easymocap(intri, extri, sizes), "easymocap"
     except CalibrationError as exc:
         raise CaptureError(str(exc)) from None

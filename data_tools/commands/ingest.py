@@ -1,0 +1,56 @@
+"""`mvcap ingest CAPTURE`: videos to frames, and masks by background subtraction."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from data_tools.errors import CaptureError
+from data_tools.ingest.layout import parse_offsets
+from data_tools.ingest.masks import MaskOptions
+from data_tools.ingest.run import IngestOptions, ingest
+
+
+def add_parser(subparsers) -> None:
+    masks = MaskOptions()
+    p = subparsers.add_parser(
+        "ingest",
+        help="decode videos/ into images/ and make masks/",
+        description="Decode CAPTURE/videos/<cam>.* into images/<cam>/<frame>.png (frame = "
+        "capture frame number) and make masks/ by background subtraction against "
+        "background/<cam>.png or a background video. Existing files are kept, so an "
+        "interrupted ingest resumes. Without videos/, makes masks for the existing images.",
+    )
+    p.add_argument("capture", type=Path, help="capture directory")
+    p.add_argument("--start", type=int, default=0, help="first capture frame (default 0)")
+    p.add_argument("--stop", type=int, help="capture frame to stop before (default: the end)")
+    p.add_argument("--stride", type=int, default=1, help="keep every Nth frame (default 1)")
+    p.add_argument("--offsets", help="per-camera sync: cam=frames,... (video frame = frame + k)")
+    p.add_argument(
+        "--threshold",
+        type=float,
+        default=masks.threshold,
+        help="mask threshold in noise standard deviations (default %(default)s)",
+    )
+    p.add_argument(
+        "--shadow-min",
+        type=float,
+        default=masks.shadow_min,
+        help="darkest brightness ratio taken for a shadow (default %(default)s)",
+    )
+    p.add_argument("--no-fill-holes", action="store_true", help="keep holes in the masks")
+    p.add_argument("--force", action="store_true", help="rewrite frames and masks that exist")
+    p.add_argument("--quiet", action="store_true", help="print only errors")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    if args.stride < 1 or args.start < 0:
+        raise CaptureError("--stride must be >= 1 and --start >= 0")
+    masks = MaskOptions(
+        threshold=args.threshold, shadow_min=args.shadow_min, fill_holes=not args.no_fill_holes
+    )
+    options = IngestOptions(
+        args.start, args.stop, args.stride, parse_offsets(args.offsets), masks, args.force
+    )
+    ingest(args.capture, options, log=(lambda _: None) if args.quiet else print)
+    return 0

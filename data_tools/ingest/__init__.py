@@ -1,0 +1,1 @@
+"""Raw multi-view video to a capture: decoding, background plates, foreground masks."""

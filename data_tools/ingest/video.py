@@ -1,0 +1,101 @@
+"""Video files: size, length, and decoding selected frames in order."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from data_tools.errors import CaptureError
+
+VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg")
+
+
+@dataclass(frozen=True)
+class VideoInfo:
+    path: Path
+    n_frames: int
+    fps: float
+    width: int
+    height: int
+
+
+def find_video(folder: Path, stem: str) -> Path | None:
+    """``folder/<stem>.<video extension>``, or ``None`` when there is none."""
+    matches = sorted(
+        p for p in Path(folder).glob(f"{stem}.*") if p.suffix.lower() in VIDEO_SUFFIXES
+    )
+    if len(matches) > 1:
+        raise CaptureError(
+            f"{folder}: several videos for {stem!r}: {', '.join(p.name for p in matches)}"
+        )
+    return matches[0] if matches else None
+
+
+def video_info(path: Path) -> VideoInfo:
+    """Size, rate and the number of frames that really decode.
+
+    The container's frame count is often wrong by a few frames (it is for the uu recording),
+    so the frames are counted by grabbing through the file once (remembered per file version).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CaptureError(f"{path}: video not found")
+    stat = path.stat()
+    return _video_info(path.resolve(), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=256)
+def _video_info(path: Path, mtime_ns: int, size: int) -> VideoInfo:
+    capture = _open(path)
+    try:
+        fps = float(capture.get(cv2.CAP_PROP_FPS))
+        width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
+        height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        n = 0
+        while capture.grab():
+            n += 1
+    finally:
+        capture.release()
+    if n == 0 or width <= 0:
+        raise CaptureError(f"{path}: no frames could be decoded")
+    return VideoInfo(Path(path), n, fps, width, height)
+
+
+def read_frames(path: Path, indices: Iterable[int]) -> Iterator[tuple[int, np.ndarray]]:
+    """Decode frames ``indices`` (ascending) as ``(index, (H, W, 3) uint8 RGB)``.
+
+    Decodes sequentially (grab, then retrieve only what is asked for): seeking is not frame
+    exact for every codec. A frame that cannot be decoded ends the iteration with an error.
+    """
+    wanted = sorted(set(int(i) for i in indices))
+    capture = _open(path)
+    try:
+        position = 0
+        for index in wanted:
+            while position < index:
+                if not capture.grab():
+                    raise CaptureError(
+                        f"{path}: the video ends at frame {position}, before {index}"
+                    )
+                position += 1
+            ok, frame = capture.read()
+            position += 1
+            if not ok:
+                raise CaptureError(f"{path}: cannot decode frame {index} (truncated video?)")
+            yield index, cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+    finally:
+        capture.release()
+
+
+def _open(path: Path) -> cv2.VideoCapture:
+    if not Path(path).is_file():
+        raise CaptureError(f"{path}: video not found")
+    capture = cv2.VideoCapture(str(path))
+    if not capture.isOpened():
+        raise CaptureError(f"{path}: not a video OpenCV can decode")
+    return capture
