@@ -46,11 +46,17 @@ class BodyRenderer:
         The mask is exactly the set of pixels whose centre ray hits the body.
         """
         R, t = self.body.transforms(pose)
+        scene = self.scene(pose)
+        return [self._render_view(scene, cam, R, t, lighting, rng) for cam in cameras]
+
+    def scene(self, pose: Pose) -> o3d.t.geometry.RaycastingScene:
+        """The posed body in a ray-casting scene; geometry id = bone index."""
+        R, t = self.body.transforms(pose)
         scene = o3d.t.geometry.RaycastingScene()
         for bone, (v, f) in enumerate(self._meshes):
             posed = (v @ R[bone].T + t[bone]).astype(np.float32)
             scene.add_triangles(o3d.core.Tensor(posed), o3d.core.Tensor(f.astype(np.uint32)))
-        return [self._render_view(scene, cam, R, t, lighting, rng) for cam in cameras]
+        return scene
 
     def _render_view(self, scene, cam: Camera, R, t, lighting: Lighting, rng):
         v, u = np.mgrid[0 : cam.height, 0 : cam.width]
