@@ -106,7 +106,8 @@ class Camera:
 
     def to_camera(self, points: np.ndarray) -> np.ndarray:
         """World ``(N, 3)`` points to camera coordinates ``(N, 3) float64``."""
-        return np.asarray(points, dtype=np.float64) @ self.R.T + self.t
+        # einsum, not @: OpenBLAS threads make this small matmul 10x slower on a busy machine.
+        return np.einsum("ij,kj->ik", np.asarray(points, dtype=np.float64), self.R) + self.t
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Project world points into the image.
@@ -125,7 +126,7 @@ class Camera:
             xy = pc[:, :2] / depth[:, None]
         xy_d = self._distort(xy)
         valid = (depth > 1e-9) & (np.einsum("ij,ij->i", xy, xy) <= self._max_radius2)
-        uv = xy_d @ self.K[:2, :2].T + self.K[:2, 2]
+        uv = np.einsum("ij,kj->ik", xy_d, self.K[:2, :2]) + self.K[:2, 2]
         uv[~valid] = np.nan
         return uv, depth
 
