@@ -156,6 +156,17 @@ class Camera:
         d = np.hstack([xy, np.ones((len(xy), 1))]) @ self.R
         return d / np.linalg.norm(d, axis=1, keepdims=True)
 
+    @cached_property
+    def pixel_grid_rays(self) -> np.ndarray:
+        """``(H * W, 3) float64`` unit world rays through every pixel centre, row by row.
+
+        Computed once per camera (undistorting a whole image is the slow part of ray casting).
+        """
+        v, u = np.mgrid[0 : self.height, 0 : self.width]
+        rays = self.pixel_rays(np.stack([u.ravel(), v.ravel()], axis=1).astype(np.float64))
+        rays.setflags(write=False)
+        return rays
+
     def backproject(self, uv: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """World points ``(N, 3)`` at camera depth ``depth`` ``(N,)`` (metres) on pixels ``uv``."""
         xy = self.normalized_from_pixels(uv)

@@ -23,9 +23,7 @@ def raycasting_scene(mesh: Mesh) -> o3d.t.geometry.RaycastingScene:
 
 def render_silhouette(scene: o3d.t.geometry.RaycastingScene, camera: Camera) -> np.ndarray:
     """``(H, W) bool``: pixels whose centre ray (lens distortion included) hits the scene."""
-    v, u = np.mgrid[0 : camera.height, 0 : camera.width]
-    pixels = np.stack([u.ravel(), v.ravel()], axis=1).astype(np.float64)
-    directions = camera.pixel_rays(pixels)
+    directions = camera.pixel_grid_rays
     rays = np.hstack([np.broadcast_to(camera.centre, directions.shape), directions])
     hit = scene.test_occlusions(o3d.core.Tensor(rays.astype(np.float32)))
     return hit.numpy().reshape(camera.height, camera.width)

@@ -47,8 +47,7 @@ def composite(
 
 def _shadow(scene, camera: Camera, light: np.ndarray, floor_z: float) -> np.ndarray:
     """``(H, W) bool``: pixels that see the floor where the body blocks the light."""
-    v, u = np.mgrid[0 : camera.height, 0 : camera.width]
-    rays = camera.pixel_rays(np.stack([u.ravel(), v.ravel()], axis=1).astype(np.float64))
+    rays = camera.pixel_grid_rays
     with np.errstate(divide="ignore", invalid="ignore"):
         depth = (floor_z - camera.centre[2]) / rays[:, 2]
     on_floor = np.isfinite(depth) & (depth > 0)

@@ -59,8 +59,7 @@ class BodyRenderer:
         return scene
 
     def _render_view(self, scene, cam: Camera, R, t, lighting: Lighting, rng):
-        v, u = np.mgrid[0 : cam.height, 0 : cam.width]
-        directions = cam.pixel_rays(np.stack([u.ravel(), v.ravel()], axis=1).astype(np.float64))
+        directions = cam.pixel_grid_rays
         rays = np.hstack([np.broadcast_to(cam.centre, directions.shape), directions])
         hit = scene.cast_rays(o3d.core.Tensor(rays.astype(np.float32)))
         depth = hit["t_hit"].numpy()
