@@ -38,6 +38,11 @@ def add_parser(subparsers) -> None:
         help="darkest brightness ratio taken for a shadow (default %(default)s)",
     )
     p.add_argument("--no-fill-holes", action="store_true", help="keep holes in the masks")
+    p.add_argument(
+        "--no-consistency",
+        action="store_true",
+        help="keep mask regions that the other cameras do not confirm",
+    )
     p.add_argument("--force", action="store_true", help="rewrite frames and masks that exist")
     p.add_argument("--quiet", action="store_true", help="print only errors")
     p.set_defaults(run=run)
@@ -50,7 +55,13 @@ def run(args) -> int:
         threshold=args.threshold, shadow_min=args.shadow_min, fill_holes=not args.no_fill_holes
     )
     options = IngestOptions(
-        args.start, args.stop, args.stride, parse_offsets(args.offsets), masks, args.force
+        args.start,
+        args.stop,
+        args.stride,
+        parse_offsets(args.offsets),
+        masks,
+        not args.no_consistency,
+        args.force,
     )
     ingest(args.capture, options, log=(lambda _: None) if args.quiet else print)
     return 0

@@ -17,6 +17,7 @@ from data_tools.ingest.background import (
     background_from_frames,
     background_from_plate,
 )
+from data_tools.ingest.consistency import consistent_masks
 from data_tools.ingest.layout import (
     PLATE_SUFFIXES,
     CameraSource,
@@ -34,13 +35,16 @@ _ALIGN_SAMPLES = 15  # frames of the take whose median is aligned with the plate
 @dataclass(frozen=True)
 class IngestOptions:
     """Attributes: ``start``/``stop``/``stride`` select capture frames (stop exclusive);
-    ``offsets``: ``{camera: k}``, video frame = capture frame + k; ``force``: rewrite files."""
+    ``offsets``: ``{camera: k}``, video frame = capture frame + k; ``consistency``: drop mask
+    components the other views do not support (:mod:`data_tools.ingest.consistency`);
+    ``force``: rewrite files that exist."""
 
     start: int = 0
     stop: int | None = None
     stride: int = 1
     offsets: dict = field(default_factory=dict)
     masks: MaskOptions = field(default_factory=MaskOptions)
+    consistency: bool = True
     force: bool = False
 
 
@@ -83,49 +87,67 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         f"ingest: {len(sources)} cameras, frames {frames.start}..{frames.stop - 1} step "
         f"{frames.step} ({len(frames)} frames)"
     )
-    return [_ingest_camera(root, source, frames, options, log) for source in sources]
+    backgrounds, shifts = zip(*(_aligned_background(source, frames) for source in sources))
+    for source, (dx, dy) in zip(sources, shifts):
+        log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
+    todo = [f for f in frames if options.force or not _done(root, cameras, f)]
+    readers = [read_frames(s.video.path, [f + s.offset for f in todo]) for s in sources]
+    for frame, decoded in zip(todo, zip(*readers)):
+        images = [image for _, image in decoded]
+        _write_frame(root, cameras, f"{frame:06d}", images, backgrounds, options, True)
+    log(f"ingest: {len(todo)} frames written, {len(frames) - len(todo)} already there")
+    noise = [float(np.median(b.noise)) for b in backgrounds]
+    return [
+        CameraReport(s.name, len(todo), len(frames) - len(todo), tuple(shift), n)
+        for s, shift, n in zip(sources, shifts, noise)
+    ]
 
 
-def _ingest_camera(root: Path, source: CameraSource, frames: range, options, log):
+def _aligned_background(source: CameraSource, frames: range) -> tuple[Background, np.ndarray]:
+    """The camera's background model, shifted onto the take (see :func:`align_background`)."""
     background = load_background(source.name, source.background)
     video = source.video
     _check_background(source.background, background, source.name, video.width, video.height)
     picks = np.rint(np.linspace(frames.start, frames.stop - 1, min(_ALIGN_SAMPLES, len(frames))))
-    take = [f for _, f in read_frames(source.video.path, picks.astype(int) + source.offset)]
-    background, shift = align_background(background, np.stack(take))
-    todo = [f for f in frames if options.force or not _done(root, source.name, f)]
-    for index, image in read_frames(source.video.path, [f + source.offset for f in todo]):
-        frame = f"{index - source.offset:06d}"
-        mask = foreground_mask(image, background, options.masks)
-        write_image(root / "images" / source.name / f"{frame}.png", image)
-        write_image(root / "masks" / source.name / f"{frame}.png", mask.astype(np.uint8) * 255)
-    log(
-        f"ingest: {source.name}: {len(todo)} frames written, {len(frames) - len(todo)} already "
-        f"there; background plate shifted by ({shift[0]:+.2f}, {shift[1]:+.2f}) px"
-    )
-    noise = float(np.median(background.noise))
-    return CameraReport(source.name, len(todo), len(frames) - len(todo), tuple(shift), noise)
+    take = [f for _, f in read_frames(video.path, picks.astype(int) + source.offset)]
+    return align_background(background, np.stack(take))
 
 
 def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
     """Masks for a capture that already has images/ and background plates."""
     capture = load_capture(root)
-    reports = []
-    for cam in capture.cameras:
+    cameras = list(capture.cameras)
+    backgrounds = []
+    for cam in cameras:
         path = find_background(root, cam.name)
-        background = load_background(cam.name, path)
-        _check_background(path, background, cam.name, cam.width, cam.height)
-        folder = root / "masks" / cam.name
-        todo = [f for f in capture.frames if options.force or not (folder / f"{f}.png").exists()]
-        for frame in todo:
-            mask = foreground_mask(capture.image(cam.name, frame), background, options.masks)
-            write_image(folder / f"{frame}.png", mask.astype(np.uint8) * 255)
-        log(f"ingest: {cam.name}: {len(todo)} masks written")
-        noise = float(np.median(background.noise))
-        reports.append(
-            CameraReport(cam.name, len(todo), len(capture.frames) - len(todo), (0.0, 0.0), noise)
+        backgrounds.append(load_background(cam.name, path))
+        _check_background(path, backgrounds[-1], cam.name, cam.width, cam.height)
+    todo = [f for f in capture.frames if options.force or not _done(root, cameras, int(f))]
+    for frame in todo:
+        images = [capture.image(cam.name, frame) for cam in cameras]
+        _write_frame(root, cameras, frame, images, backgrounds, options, False)
+    log(f"ingest: masks of {len(todo)} frames written, {len(capture.frames) - len(todo)} there")
+    return [
+        CameraReport(
+            cam.name,
+            len(todo),
+            len(capture.frames) - len(todo),
+            (0.0, 0.0),
+            float(np.median(b.noise)),
         )
-    return reports
+        for cam, b in zip(cameras, backgrounds)
+    ]
+
+
+def _write_frame(root, cameras, frame: str, images, backgrounds, options, with_images) -> None:
+    """Masks of one frame in every camera, made consistent across views, then the files."""
+    masks = [foreground_mask(im, bg, options.masks) for im, bg in zip(images, backgrounds)]
+    if options.consistency:
+        masks = consistent_masks(cameras, masks)
+    for cam, image, mask in zip(cameras, images, masks):
+        if with_images:
+            write_image(root / "images" / cam.name / f"{frame}.png", image)
+        write_image(root / "masks" / cam.name / f"{frame}.png", mask.astype(np.uint8) * 255)
 
 
 def load_background(camera: str, path: Path | None) -> Background:
@@ -153,10 +175,13 @@ def _check_background(path: Path, background: Background, camera: str, width, he
         )
 
 
-def _done(root: Path, camera: str, frame: int) -> bool:
+def _done(root: Path, cameras, frame: int) -> bool:
+    """Every camera has the frame's image and mask (each file is written whole or not at all)."""
     name = f"{frame:06d}"
-    return (root / "masks" / camera / f"{name}.png").exists() and any(
-        (root / "images" / camera / f"{name}{s}").exists() for s in IMAGE_SUFFIXES
+    return all(
+        (root / "masks" / cam.name / f"{name}.png").exists()
+        and any((root / "images" / cam.name / f"{name}{s}").exists() for s in IMAGE_SUFFIXES)
+        for cam in cameras
     )
 
 

@@ -17,6 +17,8 @@ from data_tools.synth.composite import composite
 from data_tools.synth.humanoid import make_humanoid
 from data_tools.synth.render import BodyRenderer
 from recon.calibration import read_colmap, write_colmap_text
+from recon.metrics import reprojection_iou
+from recon.visual_hull import visual_hull
 
 SIZE = (160, 120)
 
@@ -65,7 +67,7 @@ def test_offsets_synchronise_cameras_and_masks_find_the_subject(square_capture, 
     # A second run keeps everything; nothing is rewritten.
     before = {p: p.stat().st_mtime_ns for p in square_capture.rglob("*.png")}
     assert main(["ingest", str(square_capture), "--offsets", "cam01=2", "--stride", "2"]) == 0
-    assert "0 frames written, 4 already there" in capsys.readouterr().out
+    assert "ingest: 0 frames written, 4 already there" in capsys.readouterr().out
     assert before == {p: p.stat().st_mtime_ns for p in square_capture.rglob("*.png")}
 
 
@@ -153,8 +155,14 @@ def test_real_video_ingest(shared_data, tmp_path):
     cap = load_capture(root)
     assert cap.frames == ("000200",) and cap.calibration_source == "colmap"
     assert all(c.is_distorted for c in cap.cameras)
-    for cam in cap.camera_names:
-        share = cap.mask(cam, "000200").mean()
-        assert 0.01 < share < 0.12, (cam, share)  # a seated person and a chair, not the room
+    masks = [cap.mask(cam, "000200") for cam in cap.camera_names]
+    assert all(0.01 < m.mean() < 0.12 for m in masks)  # a seated person and a chair, not the room
+    hull = visual_hull(list(cap.cameras), masks)
+    iou = reprojection_iou(hull.mesh, list(cap.cameras), masks)
+    assert iou.min() >= 0.85, iou
+    # Four cameras looking down cannot carve below the feet: measure above the floor (z = 0,
+    # the board's plane), as ../shared/data/README.md does (0.60 x 0.84 x 1.41 m).
+    above = hull.mesh.vertices[hull.mesh.vertices[:, 2] >= 0]
+    np.testing.assert_allclose(above.max(axis=0) - above.min(axis=0), [0.60, 0.84, 1.41], atol=0.1)
     shutil.rmtree(root / "images")
     assert main(["info", str(root)]) == 1  # no frames any more: info says so, no traceback
