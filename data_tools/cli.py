@@ -6,12 +6,12 @@ import argparse
 import sys
 import traceback
 
-from data_tools.commands import import_opencv, info, ingest, synth
+from data_tools.commands import import_opencv, info, ingest, recon, synth
 from data_tools.errors import CaptureError
 from recon.errors import ReconError
 from tracking.errors import TrackingError
 
-COMMANDS = (synth, info, import_opencv, ingest)
+COMMANDS = (synth, info, import_opencv, ingest, recon)
 USER_ERRORS = (CaptureError, ReconError, TrackingError)
 
 
