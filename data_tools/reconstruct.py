@@ -1,8 +1,8 @@
 """Reconstruction of one frame of a capture, and the files it leaves in ``OUT/meshes``.
 
-Per frame: visual hull from the masks, photo-consistency refinement, then per-vertex visibility
-and ZNCC on the final mesh. Outputs, each written atomically, the PLY last so that its
-presence marks a complete frame:
+Per frame: visual hull from the masks, photo-consistency refinement (volumetric graph cut), then
+per-vertex visibility and ZNCC on the final mesh. Outputs, each written atomically, the PLY last
+so that its presence marks a complete frame:
 
     OUT/meshes/<frame>.vis.npz   cameras (C,) str, visibility (N, C) bool
     OUT/meshes/<frame>.json      per-stage seconds, counts, voxel size
@@ -23,6 +23,7 @@ import numpy as np
 from data_tools.capture import Capture
 from data_tools.errors import CaptureError
 from data_tools.jsonio import read_json, write_json
+from recon.graphcut import RefineOptions, refine
 from recon.mesh import Mesh
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
 from recon.photo_consistency import ZnccOptions, mesh_photo_consistency
@@ -40,6 +41,7 @@ class ReconOptions:
 
     hull: HullOptions = field(default_factory=HullOptions)
     refine: bool = True
+    refinement: RefineOptions = field(default_factory=RefineOptions)
     visibility: VisibilityOptions = field(default_factory=VisibilityOptions)
     zncc: ZnccOptions = field(default_factory=ZnccOptions)
 
@@ -63,6 +65,9 @@ def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> Fr
     with _timed(seconds, "hull"):
         hull = visual_hull(cameras, masks, options.hull)
     mesh = hull.mesh
+    if options.refine:
+        with _timed(seconds, "refine"):
+            mesh = refine(hull, cameras, images, options.refinement).mesh
     with _timed(seconds, "photo_consistency"):
         result = mesh_photo_consistency(mesh, cameras, images, options.visibility, options.zncc)
     mesh.attributes["zncc"] = result.zncc.astype(np.float32)

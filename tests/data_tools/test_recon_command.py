@@ -88,3 +88,37 @@ def test_capture_without_masks(small, tmp_path, capsys):
     shutil.rmtree(copy / "masks")
     assert main(["recon", str(copy), str(tmp_path / "o")]) == 1
     assert "no masks/: run `mvcap ingest" in capsys.readouterr().err
+
+
+def test_refinement_runs_by_default_and_moves_towards_the_truth(tmp_path):
+    """At 2 cm voxels (15 cameras, 512x384). Much coarser voxels, a few pixels across a limb,
+    make the refinement shave convex parts (noted in docs/reconstruction.md)."""
+    capture, hull, refined = tmp_path / "cap", tmp_path / "hull", tmp_path / "refined"
+    assert (
+        main(
+            [
+                "synth",
+                "paper-cg",
+                str(capture),
+                "--resolution",
+                "512x384",
+                "--frames",
+                "6",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    assert main(["recon", str(capture), str(hull), "--no-refine", "--quiet"]) == 0
+    assert main(["recon", str(capture), str(refined), "--quiet"]) == 0
+    assert "refine" in read_json(refined / "meshes" / "000006.json")["seconds"]
+    scene = make_paper_cg(resolution=(512, 384))
+    errors = [
+        np.abs(
+            scene.body.signed_distance(
+                read_ply(out / "meshes" / "000006.ply").vertices, scene.poses[6]
+            )
+        ).mean()
+        for out in (hull, refined)
+    ]
+    assert errors[1] < 0.5 * errors[0], errors  # t6: the hull keeps a phantom the cut removes
