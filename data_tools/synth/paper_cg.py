@@ -3,10 +3,12 @@
 Arms A (j0-j1), B (j1-j2) and C (j2-j3). B's frame has an ``along`` axis (j1 to j2), a ``fold``
 axis towards which A and C bend, and their ``normal``. ``beta`` is the bend: -90 deg is a straight
 chain, 0 deg a U, above 30 deg A and C cross. ``tilt`` is the angle of the fold plane above the
-horizon. The 15 cameras stand in a ring at 1.0-2.3 m, as in a studio, so with the fold plane near
-horizontal none of them sees into the corners and the closing loop of the arms, and the visual
-hull keeps a phantom volume there (t6-t8); at t8-t10 A and C cross and touch, set apart out of
-the plane so that the gap between them is a few millimetres.
+horizon. The 15 cameras stand in a ring 5 m out, as in a studio, at three heights (0.25, 1.5 and
+2.3 m: -12, 2 and 11 degrees from the ring's centre at 1.3 m). With the fold plane near horizontal
+none of them looks steeply enough to see into the corners and the closing loop of the arms, and
+the visual hull keeps a phantom volume there (t6-t8), while the low cameras still see the arms'
+undersides; at t8-t10 A and C cross and touch, set apart out of the plane so that the gap
+between them is a few millimetres.
 """
 
 from __future__ import annotations
@@ -75,7 +77,7 @@ def make_paper_cg(seed: int = 0, n_cameras: int = 15, resolution=(1024, 768)) ->
         n_cameras,
         target=[0, 0, 1.3],
         distance=5.0,
-        elevations_deg=(-3, 4, 11),
+        elevations_deg=(-12, 2, 11),
         resolution=resolution,
         rng=rng,
     )

@@ -69,7 +69,27 @@ def test_masks_are_the_projection_of_the_ground_truth_mesh(capture, frame):
         differ = mask != drawn.astype(bool)
         edge = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_GRADIENT, np.ones((3, 3))) > 0
         assert not (differ & ~edge).any(), cam.name  # only boundary pixels may differ
-        assert differ.sum() < 0.25 * edge.sum(), (cam.name, differ.sum(), edge.sum())
+        # OpenCV also fills pixels the triangle only touches; on those the exact rule decides:
+        # a pixel is foreground when its centre lies in a projected triangle.
+        ys, xs = np.nonzero(differ)
+        exact = _centre_inside(uv[mesh.faces], np.stack([xs, ys], axis=1).astype(float))
+        wrong = np.count_nonzero(exact != mask[ys, xs])
+        assert wrong <= 2, (cam.name, wrong, len(xs))  # a centre within a hair of an edge
+
+
+def _centre_inside(triangles: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``(P,) bool``: each point ``(P, 2)`` lies in at least one triangle ``(T, 3, 2)``."""
+    a, b, c = (triangles[None, :, i] for i in range(3))
+    p = points[:, None]
+
+    def side(u, v):
+        return (v[..., 0] - u[..., 0]) * (p[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (
+            p[..., 0] - u[..., 0]
+        )
+
+    s1, s2, s3 = side(a, b), side(b, c), side(c, a)
+    inside = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
+    return inside.any(axis=1)
 
 
 def test_deterministic_from_the_seed(capture, tmp_path):
