@@ -1,0 +1,130 @@
+"""`mvcap track` end to end on a small synthetic capture, and its one-line errors."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from data_tools.bvh import read_bvh
+from data_tools.cli import main
+from data_tools.track_io import read_track
+from recon.mesh import Mesh
+from recon.mesh_io import read_ply, write_ply
+
+FRAMES = ("000000", "000001", "000002")
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory):
+    """paper-cg frames 0-2 (2 small cameras) with its true meshes given a ZNCC of 0.9."""
+    root = tmp_path_factory.mktemp("track") / "cap"
+    args = ["synth", "paper-cg", str(root), "--frames", "0:3", "--cameras", "2"]
+    assert main([*args, "--resolution", "64x48", "--quiet"]) == 0
+    meshes = root / "meshes"
+    meshes.mkdir()
+    for frame in FRAMES:
+        mesh = read_ply(root / "ground_truth" / "meshes" / f"{frame}.ply")
+        zncc = np.full(mesh.n_vertices, 0.9, dtype=np.float32)
+        write_ply(
+            meshes / f"{frame}.ply", Mesh(mesh.vertices, mesh.faces, mesh.normals, {"zncc": zncc})
+        )
+    return root
+
+
+def test_track_writes_track_json_bvh_and_model(capture, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert (
+        main(["track", str(capture), str(out), "--meshes", str(capture / "meshes"), "--quiet"]) == 0
+    )
+    summary = capsys.readouterr().out
+    assert "tracked      3 frames (000000 .. 000002), method full" in summary
+    track = read_track(out / "track.json")
+    truth = read_track(capture / "ground_truth" / "joints.json")
+    assert track.frames == list(FRAMES) and track.joints == truth.joints
+    error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
+    assert np.all(error < 0.005), error
+    record = json.loads((out / "track.json").read_text())
+    assert record["tracker"]["method"] == "full" and record["tracker"]["tau_c"] > 0
+    for frame in record["frames"]:
+        assert frame["status"] in ("ok", "suspect") and frame["seconds"] >= 0
+        assert {"pose", "energy", "iterations", "rms_m", "converged"} <= frame.keys()
+        assert len(frame["pose"]["rotations"]) == 4 and len(frame["pose"]["root"]) == 3
+    motion = read_bvh(out / "motion.bvh")
+    leaf = motion.names.index("j2 End Site")
+    joints = [motion.names.index(n) for n in ("j0", "j1", "j2")] + [leaf]
+    assert np.allclose(motion.positions[:, joints], track.positions, atol=1e-5)
+    model = read_ply(out / "model" / "model.ply")
+    assert set(np.unique(model.attributes["part"])) == {0, 1, 2}
+    assert (out / "model" / "skeleton.json").is_file()
+
+
+def test_outputs_are_not_replaced_without_force(capture, tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "track.json").write_text("precious")
+    args = ["track", str(capture), str(out), "--meshes", str(capture / "meshes"), "--quiet"]
+    assert main(args) == 1
+    assert "already holds track.json (use --force" in capsys.readouterr().err
+    assert (out / "track.json").read_text() == "precious"
+
+
+def one_line_error(capsys) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    return err[0]
+
+
+def test_a_mesh_without_zncc_is_one_line_error(capture, tmp_path, capsys):
+    meshes = tmp_path / "meshes"
+    shutil.copytree(capture / "meshes", meshes)
+    mesh = read_ply(meshes / "000001.ply")
+    write_ply(meshes / "000001.ply", Mesh(mesh.vertices, mesh.faces, mesh.normals))
+    assert (
+        main(["track", str(capture), str(tmp_path / "out"), "--meshes", str(meshes), "--quiet"])
+        == 1
+    )
+    line = one_line_error(capsys)
+    assert "000001.ply: no 'zncc' vertex property" in line
+    assert not (tmp_path / "out" / "track.json").exists()
+
+
+def test_an_empty_mesh_is_one_line_error(capture, tmp_path, capsys):
+    meshes = tmp_path / "meshes"
+    shutil.copytree(capture / "meshes", meshes)
+    write_ply(meshes / "000002.ply", Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=int)))
+    assert (
+        main(["track", str(capture), str(tmp_path / "out"), "--meshes", str(meshes), "--quiet"])
+        == 1
+    )
+    assert "000002.ply: the mesh is empty" in one_line_error(capsys)
+
+
+def test_a_capture_without_skeleton_is_one_line_error(capture, tmp_path, capsys):
+    bare = tmp_path / "cap"
+    shutil.copytree(capture, bare, ignore=shutil.ignore_patterns("skeleton.json"))
+    assert (
+        main(
+            ["track", str(bare), str(tmp_path / "out"), "--meshes", str(bare / "meshes"), "--quiet"]
+        )
+        == 1
+    )
+    assert "skeleton.json: file not found" in one_line_error(capsys)
+
+
+def test_missing_meshes_are_one_line_errors(capture, tmp_path, capsys):
+    assert main(["track", str(capture), str(tmp_path / "out")]) == 1
+    assert "no meshes folder (run `mvcap recon CAPTURE OUT` first" in one_line_error(capsys)
+    meshes = tmp_path / "meshes"
+    shutil.copytree(capture / "meshes", meshes)
+    (meshes / "000000.ply").unlink()
+    assert (
+        main(["track", str(capture), str(tmp_path / "out"), "--meshes", str(meshes), "--quiet"])
+        == 1
+    )
+    assert (
+        "000000.ply: missing; the model is built from the capture's first frame"
+        in one_line_error(capsys)
+    )
