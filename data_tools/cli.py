@@ -6,12 +6,22 @@ import argparse
 import sys
 import traceback
 
-from data_tools.commands import import_opencv, info, ingest, recon, synth
+from data_tools.commands import (
+    eval,
+    import_middlebury,
+    import_opencv,
+    info,
+    ingest,
+    recon,
+    report,
+    synth,
+    track,
+)
 from data_tools.errors import CaptureError
 from recon.errors import ReconError
 from tracking.errors import TrackingError
 
-COMMANDS = (synth, info, import_opencv, ingest, recon)
+COMMANDS = (synth, info, import_opencv, import_middlebury, ingest, recon, track, eval, report)
 USER_ERRORS = (CaptureError, ReconError, TrackingError)
 
 

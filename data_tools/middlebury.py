@@ -1,4 +1,5 @@
-"""Middlebury multi-view stereo rings (dinoSparseRing, templeSparseRing): cameras, images, masks.
+"""Middlebury multi-view stereo rings (dinoSparseRing, templeSparseRing): cameras, images, masks,
+and the same laid out as a one-frame capture (`mvcap import-middlebury`).
 
 The objects stand on a black background and no masks are supplied, so silhouettes come from a
 grey-level threshold followed by a morphological opening (drops specks of background noise)
@@ -14,11 +15,13 @@ import cv2
 import numpy as np
 
 from data_tools.errors import CaptureError
-from recon.calibration import read_middlebury_par
+from data_tools.imageio import write_image
+from recon.calibration import read_middlebury_par, write_colmap_text
 from recon.camera import Camera
 from recon.errors import CalibrationError
 
 _KERNEL = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+FRAME = "000000"
 
 
 class MiddleburyRing(NamedTuple):
@@ -81,3 +84,19 @@ def _read_rgb(path: Path) -> np.ndarray:
     if image is None:
         raise CaptureError(f"{path}: missing or unreadable image")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+def import_middlebury(ring_dir: Path, out: Path, threshold: float | None = None) -> list[str]:
+    """Lay a ring out as a one-frame capture in ``out`` (an empty folder); the camera names.
+
+    Each view becomes a camera with frame ``000000``: ``images/<cam>/000000.png``, its
+    silhouette as ``masks/<cam>/000000.png`` (see :func:`load_middlebury`) and the calibration
+    as COLMAP text in ``calibration/``.
+    """
+    ring = load_middlebury(ring_dir, threshold)
+    out = Path(out)
+    for cam, image, silhouette in zip(ring.cameras, ring.images, ring.silhouettes):
+        write_image(out / "images" / cam.name / f"{FRAME}.png", image)
+        write_image(out / "masks" / cam.name / f"{FRAME}.png", silhouette.astype(np.uint8) * 255)
+    write_colmap_text(ring.cameras, out / "calibration")
+    return [cam.name for cam in ring.cameras]

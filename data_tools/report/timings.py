@@ -1,0 +1,45 @@
+"""Seconds per frame of each stage: the reconstruction's stages and the tracker, stacked."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib import colormaps
+
+from data_tools.report.style import frame_axis, new_figure, save
+
+
+def stage_table(recon: dict[str, dict[str, float]], tracking: dict[str, float]) -> dict:
+    """``{stage: (T,) float64 seconds}`` over the union of frames (0 where a stage has no
+    record), the recon stages in the order first seen, ``tracking`` last; and the frames."""
+    frames = sorted(set(recon) | set(tracking), key=int)
+    stages = list(dict.fromkeys(stage for seconds in recon.values() for stage in seconds))
+    table = {
+        f"recon: {stage}": np.array([recon.get(f, {}).get(stage, 0.0) for f in frames])
+        for stage in stages
+    }
+    if tracking:
+        table["tracking"] = np.array([tracking.get(f, 0.0) for f in frames])
+    return {"frames": frames, "stages": table}
+
+
+def timing_figure(table: dict, folder: Path) -> str | None:
+    """Stacked bars of seconds per frame and stage; ``None`` when nothing was timed."""
+    frames, stages = table["frames"], table["stages"]
+    if not frames:
+        return None
+    fig = new_figure(9, 3.8)
+    ax = fig.add_subplot()
+    numbers = np.array([int(f) for f in frames])
+    colours = colormaps["tab10"]
+    bottom = np.zeros(len(frames))
+    for i, (stage, seconds) in enumerate(stages.items()):
+        ax.bar(numbers, seconds, bottom=bottom, width=0.8, color=colours(i % 10), label=stage)
+        bottom += seconds
+    frame_axis(ax, frames)
+    ax.set_ylabel("seconds")
+    ax.set_title("Wall time per frame and stage")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=9)
+    return save(fig, folder, "timings.png")
