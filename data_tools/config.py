@@ -1,0 +1,139 @@
+"""Options objects to and from TOML: every parameter of a run in one file.
+
+Options are frozen dataclasses (nested ones become TOML tables). Reading checks each key
+against the dataclass and each value against the field's type, so a typo or a wrong type is a
+one-line error naming the key, not a silent default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from pathlib import Path
+
+from data_tools.errors import CaptureError
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
+_SCALARS = (bool, int, float, str)
+
+
+def to_dict(options) -> dict:
+    """A dataclass as nested dicts of TOML values (``None`` fields are left out)."""
+    out = {}
+    for f in dataclasses.fields(options):
+        value = getattr(options, f.name)
+        if dataclasses.is_dataclass(value):
+            out[f.name] = to_dict(value)
+        elif isinstance(value, dict):
+            out[f.name] = dict(value)
+        elif isinstance(value, tuple):
+            out[f.name] = list(value)
+        elif value is not None:
+            out[f.name] = value
+    return out
+
+
+def from_dict(cls, data: dict, where: str = "config"):
+    """An instance of dataclass ``cls`` from ``data``; missing keys keep their defaults."""
+    if not isinstance(data, dict):
+        raise CaptureError(f"{where}: expected a table")
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise CaptureError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(fields)})")
+    values = {}
+    for name, value in data.items():
+        key = f"{where}.{name}"
+        hint = hints[name]
+        if dataclasses.is_dataclass(hint):
+            values[name] = from_dict(hint, value, key)
+        else:
+            values[name] = _checked(value, hint, key)
+    try:
+        return cls(**values)
+    except (ValueError, TypeError) as exc:
+        raise CaptureError(f"{where}: {exc}") from None
+
+
+def read_toml(path: Path) -> dict:
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise CaptureError(f"{path}: configuration file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise CaptureError(f"{path}: invalid TOML ({exc})") from None
+
+
+def dumps(data: dict) -> str:
+    """TOML text of nested dicts whose leaves are scalars or lists of scalars."""
+    lines: list[str] = []
+    _dump_table(data, [], lines)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _dump_table(table: dict, path: list[str], lines: list[str]) -> None:
+    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    if path and (scalars or not table):
+        lines += ["", f"[{'.'.join(path)}]"]
+    lines += [f"{key} = {_value(value)}" for key, value in scalars.items()]
+    for key, value in table.items():
+        if isinstance(value, dict):
+            _dump_table(value, [*path, key], lines)
+
+
+def _value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    raise CaptureError(f"cannot write {value!r} to TOML")
+
+
+def _checked(value, hint, key: str):
+    allowed = _allowed_types(hint)
+    if isinstance(value, bool) and bool not in allowed:
+        raise CaptureError(f"{key}: expected {_names(allowed)}, got {value!r}")
+    if (
+        isinstance(value, int)
+        and not isinstance(value, bool)
+        and float in allowed
+        and int not in allowed
+    ):
+        return float(value)
+    if isinstance(value, list) and (tuple in allowed or list in allowed):
+        return tuple(value) if tuple in allowed else value
+    if isinstance(value, dict) and dict in allowed:
+        return value
+    if not isinstance(value, tuple(t for t in allowed if isinstance(t, type))):
+        raise CaptureError(f"{key}: expected {_names(allowed)}, got {value!r}")
+    return value
+
+
+def _allowed_types(hint) -> set:
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        return set().union(*(_allowed_types(arg) for arg in typing.get_args(hint)))
+    if origin is not None:
+        return {origin}
+    return {hint}
+
+
+def _names(types_: set) -> str:
+    return " or ".join(
+        sorted(getattr(t, "__name__", str(t)) for t in types_ if t is not type(None))
+    )
