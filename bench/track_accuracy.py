@@ -75,7 +75,9 @@ def given_sequence(
     """A capture's skeleton, true joints ``(T, J, 3)``, the meshes of ``meshes_dir`` (their
     ZNCC recomputed from the images if ``zncc``), the scene's notes and the frame ids."""
     capture = load_capture(capture_dir)
-    frames = mesh_frames(meshes_dir, capture.frames)
+    frames = [
+        f for f in mesh_frames(meshes_dir, capture.frames) if (meshes_dir / f"{f}.ply").is_file()
+    ]
     meshes = [read_mesh(meshes_dir / f"{f}.ply") for f in frames]
     if zncc:
         meshes = [with_zncc(capture, f, mesh) for f, mesh in zip(frames, meshes)]

@@ -104,10 +104,12 @@ class FrameResult:
         iterations: correspondence refreshes; ``lm_steps``: accepted LM steps (both 0 for the
             model's own frame, whose pose is known; both summed over the starts tried).
         converged: the fit met its convergence criteria.
-        status: ``"ok"`` or ``"suspect"``.
+        status: ``"ok"``, ``"suspect"``, or ``"missing"`` (no usable observation: the previous
+            pose carried forward, ``energy`` and ``rms`` NaN).
         start: where the kept fit started: ``"prediction"``, ``"previous"`` or ``"rest"``.
         seconds: wall time of the frame; ``timings``: its seconds per stage (search, jacobian,
             solve).
+        reason: why a ``"missing"`` frame had no observation; ``None`` otherwise.
     """
 
     pose: Pose
@@ -121,6 +123,7 @@ class FrameResult:
     start: str
     seconds: float
     timings: dict[str, float]
+    reason: str | None = None
 
 
 @dataclass(frozen=True)
@@ -197,6 +200,31 @@ class Tracker:
             start=best.origin,
             seconds=time.perf_counter() - start,
             timings=timings.as_dict(),
+        )
+        self.results.append(frame)
+        return frame
+
+    def carry(self, reason: str) -> FrameResult:
+        """A frame with no usable observation: the previous pose carried forward, "missing".
+
+        The next frame then starts from that pose without the velocity prediction.
+        """
+        if not self.results:
+            raise TrackingError(f"the model's own frame has no observation: {reason}")
+        previous = self.results[-1]
+        frame = FrameResult(
+            pose=previous.pose,
+            joints=previous.joints,
+            energy=float("nan"),
+            rms=float("nan"),
+            iterations=0,
+            lm_steps=0,
+            converged=False,
+            status="missing",
+            start="previous",
+            seconds=0.0,
+            timings={},
+            reason=reason,
         )
         self.results.append(frame)
         return frame

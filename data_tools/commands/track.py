@@ -14,6 +14,7 @@ from data_tools.jsonio import write_json
 from data_tools.outdir import fresh_output
 from data_tools.skeleton_io import write_skeleton
 from data_tools.track_io import Track
+from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply, write_ply
 from tracking.errors import TrackingError
@@ -113,11 +114,9 @@ def run(args) -> int:
     model = model_from_mesh(capture.skeleton, read_mesh(folder / f"{frames[0]}.ply"))
     options = track_options(args, model)
     tracker = Tracker(model, options)
-    observations = (
-        observation_from_mesh(read_mesh(folder / f"{f}.ply"), folder / f"{f}.ply", options)
-        for f in frames
-    )
-    for frame, result in zip(frames, tracker.track(observations)):
+    for frame in frames:
+        observation, reason = load_observation(folder / f"{frame}.ply", options)
+        result = tracker.step(observation) if observation else tracker.carry(reason)
         if not args.quiet:
             print(_progress(frame, result), file=sys.stderr)
     write_outputs(args.out, tracker, frames, args.fps)
@@ -126,18 +125,35 @@ def run(args) -> int:
 
 
 def mesh_frames(folder: Path, capture_frames) -> list[str]:
-    """The capture's frames that have a mesh in ``folder``; the first frame must have one."""
+    """The capture's frames from the first to the last that has a mesh in ``folder``.
+
+    The first frame must have one; frames between without a usable mesh are tracked as
+    "missing" (the previous pose carried forward).
+    """
     if not folder.is_dir():
         raise CaptureError(
             f"{folder}: no meshes folder (run `mvcap recon CAPTURE OUT` first, or give --meshes)"
         )
-    frames = [f for f in capture_frames if (folder / f"{f}.ply").is_file()]
-    if capture_frames[0] not in frames:
+    present = [i for i, f in enumerate(capture_frames) if (folder / f"{f}.ply").is_file()]
+    if not present or present[0] != 0:
         raise CaptureError(
             f"{folder / (capture_frames[0] + '.ply')}: missing; the model is built from the "
             "capture's first frame, the frame skeleton.json describes"
         )
-    return frames
+    return list(capture_frames[: present[-1] + 1])
+
+
+def load_observation(path: Path, options: TrackOptions) -> tuple[Observation | None, str]:
+    """The frame's observation, or ``None`` and why it cannot be used (no file, empty,
+    unreadable). A mesh without ``zncc`` for a method that needs it stays an error: it is the
+    wrong kind of input for the whole run, not one bad frame."""
+    if not path.is_file():
+        return None, "no mesh"
+    try:
+        mesh = read_mesh(path)
+    except (CaptureError, ReconError) as exc:
+        return None, str(exc).removeprefix(f"{path}: ")
+    return observation_from_mesh(mesh, path, options), ""
 
 
 def read_mesh(path: Path) -> Mesh:
@@ -229,6 +245,9 @@ def track_record(tracker: Tracker, frames: list[str]) -> dict:
     )
     options = tracker.options
     record = track.to_dict()
+    record["skipped"] = [
+        {"frame": f, "reason": r.reason} for f, r in zip(frames, results) if r.status == "missing"
+    ]
     record["tracker"] = {
         "method": options.method,
         "metric": options.metric,
@@ -247,13 +266,13 @@ def track_record(tracker: Tracker, frames: list[str]) -> dict:
 
 
 def _frame_extras(tracker: Tracker, result: FrameResult) -> dict:
-    return {
+    extras = {
         "pose": {
             "root": result.pose.root.tolist(),
             "rotations": tracker.space.local_rotvecs(result.pose).tolist(),
         },
-        "energy": result.energy,
-        "rms_m": result.rms,
+        "energy": _finite_or_none(result.energy),
+        "rms_m": _finite_or_none(result.rms),
         "iterations": result.iterations,
         "lm_steps": result.lm_steps,
         "converged": result.converged,
@@ -261,9 +280,18 @@ def _frame_extras(tracker: Tracker, result: FrameResult) -> dict:
         "seconds": round(result.seconds, 4),
         "status": result.status,
     }
+    if result.reason:
+        extras["reason"] = result.reason
+    return extras
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if np.isfinite(value) else None
 
 
 def _progress(frame: str, result: FrameResult) -> str:
+    if result.status == "missing":
+        return f"tracked frame {frame}: missing ({result.reason}), previous pose carried forward"
     return (
         f"tracked frame {frame}: rms {1000 * result.rms:.1f} mm, {result.iterations} iterations, "
         f"{result.seconds:.2f} s, {result.status}"
@@ -273,13 +301,16 @@ def _progress(frame: str, result: FrameResult) -> str:
 def summary(tracker: Tracker, frames: list[str], out: Path) -> str:
     results = tracker.results
     suspect = [f for f, r in zip(frames, results) if r.status == "suspect"]
-    seconds = [r.seconds for r in results[1:]] or [0.0]
+    missing = [f"{f} ({r.reason})" for f, r in zip(frames, results) if r.status == "missing"]
+    carried = "; ".join(missing) + " (previous pose carried forward)" if missing else "none"
+    seconds = [r.seconds for r in results[1:] if r.status != "missing"] or [0.0]
     lines = [
         f"tracked      {len(frames)} frames ({frames[0]} .. {frames[-1]}), method "
         f"{tracker.options.method}, model {len(tracker.model.vertices)} vertices "
         f"(edge {100 * tracker.model.edge:.1f} cm)",
         f"time         median {np.median(seconds):.2f} s per frame",
         f"suspect      {', '.join(suspect) if suspect else 'none'}",
+        f"missing      {carried}",
         f"written      {out / 'track.json'}, {out / 'motion.bvh'}, {out / 'model'}/",
     ]
     return "\n".join(lines)

@@ -91,15 +91,34 @@ def test_a_mesh_without_zncc_is_one_line_error(capture, tmp_path, capsys):
     assert not (tmp_path / "out" / "track.json").exists()
 
 
-def test_an_empty_mesh_is_one_line_error(capture, tmp_path, capsys):
+def test_frames_without_a_usable_mesh_carry_the_previous_pose(capture, tmp_path, capsys):
     meshes = tmp_path / "meshes"
     shutil.copytree(capture / "meshes", meshes)
-    write_ply(meshes / "000002.ply", Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=int)))
+    (meshes / "000001.ply").unlink()
+    whole = (meshes / "000002.ply").read_bytes()
+    (meshes / "000002.ply").write_bytes(whole[: len(whole) // 2])
+    out = tmp_path / "out"
+    assert main(["track", str(capture), str(out), "--meshes", str(meshes), "--quiet"]) == 0
+    summary = capsys.readouterr().out
+    assert "missing      000001 (no mesh); 000002 (" in summary
+    record = json.loads((out / "track.json").read_text())
+    assert [s["frame"] for s in record["skipped"]] == ["000001", "000002"]
+    assert record["skipped"][0]["reason"] == "no mesh" and record["skipped"][1]["reason"]
+    first, *carried = record["frames"]
+    assert [f["status"] for f in carried] == ["missing", "missing"]
+    for frame in carried:
+        assert frame["positions"] == first["positions"] and frame["energy"] is None
+
+
+def test_an_empty_first_mesh_is_one_line_error(capture, tmp_path, capsys):
+    meshes = tmp_path / "meshes"
+    shutil.copytree(capture / "meshes", meshes)
+    write_ply(meshes / "000000.ply", Mesh(np.zeros((0, 3)), np.zeros((0, 3), dtype=int)))
     assert (
         main(["track", str(capture), str(tmp_path / "out"), "--meshes", str(meshes), "--quiet"])
         == 1
     )
-    assert "000002.ply: the mesh is empty" in one_line_error(capsys)
+    assert "000000.ply: the mesh is empty" in one_line_error(capsys)
 
 
 def test_a_capture_without_skeleton_is_one_line_error(capture, tmp_path, capsys):
