@@ -36,6 +36,7 @@ from data_tools.track_io import read_track
 from recon.mesh import Mesh
 from recon.mesh_io import write_ply
 from recon.photo_consistency import mesh_photo_consistency
+from tracking.gaps import fill_gaps
 from tracking.skeleton import Skeleton
 from tracking.terms.data import METRICS
 from tracking.tracker import METHODS, PREDICTIONS, Tracker, TrackOptions
@@ -94,14 +95,20 @@ def with_zncc(capture, frame: str, mesh: Mesh) -> Mesh:
 
 
 def track_errors(
-    skeleton: Skeleton, meshes: list[Mesh], truth: np.ndarray, options: TrackOptions
+    skeleton: Skeleton, meshes: list[Mesh | None], truth: np.ndarray, options: TrackOptions
 ) -> dict:
-    """Per frame: mean joint error (metres), status, iterations and seconds."""
+    """Per frame: mean joint error (metres), status, iterations and seconds. A ``None`` mesh is
+    a missing frame (the tracker carries the previous pose forward; it is scored at the pose
+    interpolated between its neighbours, as ``mvcap track`` writes it)."""
     tracker = Tracker(model_from_mesh(skeleton, meshes[0]), options)
-    rows = []
     for i, mesh in enumerate(meshes):
-        result = tracker.step(observation_from_mesh(mesh, Path(f"frame {i}"), options))
-        error = float(np.linalg.norm(result.joints - truth[i], axis=1).mean())
+        if mesh is None:
+            tracker.carry("no mesh")
+        else:
+            tracker.step(observation_from_mesh(mesh, Path(f"frame {i}"), options))
+    rows = []
+    for result, true in zip(fill_gaps(tracker.space, tracker.results), truth):
+        error = float(np.linalg.norm(result.joints - true, axis=1).mean())
         rows.append(
             {
                 "error_m": error,
@@ -120,7 +127,7 @@ def _scene_notes(capture: Path) -> dict:
 
 
 def table(results: dict[str, dict], notes: dict) -> str:
-    """Per-frame errors (cm) of each method; ``*`` marks suspect frames."""
+    """Per-frame errors (cm) of each method; ``*`` marks suspect frames, ``-`` missing ones."""
     methods = list(results)
     n = len(next(iter(results.values()))["frames"])
     phantom, contact = set(notes.get("phantom_frames", [])), set(notes.get("contact_frames", []))
@@ -129,7 +136,7 @@ def table(results: dict[str, dict], notes: dict) -> str:
         cells = []
         for m in methods:
             row = results[m]["frames"][t]
-            mark = "*" if row["status"] == "suspect" else " "
+            mark = {"suspect": "*", "missing": "-"}.get(row["status"], " ")
             cells.append(f"{100 * row['error_m']:9.2f}{mark}")
         note = " ".join(x for x, s in (("phantom", phantom), ("contact", contact)) if t in s)
         lines.append(f"t{t:<5} " + "".join(cells) + f"   {note}")

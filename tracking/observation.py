@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import open3d as o3d
 
 from tracking.errors import TrackingError
 
@@ -41,3 +42,24 @@ class Observation:
             if zncc.shape != (len(points),) or not np.isfinite(zncc).all():
                 raise TrackingError("the observed mesh needs one finite zncc value per vertex")
             object.__setattr__(self, "zncc", zncc)
+
+
+def fitted_normals(points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
+    """Normals of planes fitted to each point's neighbours within ``radius`` (metres).
+
+    A reconstructed mesh's own vertex normals follow its noise: with noise comparable to the
+    edge length they point anywhere, and point-to-plane residuals along them pull the fit
+    off (2 cm joint errors under 1 cm noise on paper-cg). A plane fitted over a few edges
+    averages the noise out. Each fitted normal is oriented like the mesh's own.
+
+    Args:
+        points: ``(M, 3) float64`` positions, metres; ``normals``: ``(M, 3)`` the mesh's.
+    Returns:
+        ``(M, 3) float64`` unit normals.
+    """
+    cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points))
+    cloud.estimate_normals(max_nn=64, radius=radius)
+    fitted = cloud.point.normals.numpy().astype(np.float64)
+    flip = np.einsum("ij,ij->i", fitted, normals) < 0
+    fitted[flip] *= -1
+    return fitted

@@ -125,6 +125,14 @@ class PoseSpace:
         local = Rotation.from_rotvec(np.asarray(rotvecs, dtype=np.float64)).as_matrix()
         return Pose(np.asarray(root, dtype=np.float64), world_rotations(self.skeleton, local))
 
+    def interpolate(self, a: Pose, b: Pose, s: float) -> Pose:
+        """The pose a share ``s`` in [0, 1] of the way from ``a`` to ``b``: the root along the
+        line, each joint's world rotation along the shortest arc (slerp)."""
+        start = Rotation.from_matrix(a.rotations)
+        turn = (start.inv() * Rotation.from_matrix(b.rotations)).as_rotvec()
+        rotations = (start * Rotation.from_rotvec(s * turn)).as_matrix()
+        return Pose((1 - s) * a.root + s * b.root, rotations)
+
     def predict(self, previous: Pose, before: Pose) -> Pose:
         """Constant-velocity prediction: the root and each joint's world rotation repeat their
         last move (``G = (G_prev G_before^T) G_prev``).

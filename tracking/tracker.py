@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from tracking.errors import TrackingError
 from tracking.model import SkinBoneModel
 from tracking.neighbours import KnnIndex, NeighbourIndex
-from tracking.observation import Observation
+from tracking.observation import Observation, fitted_normals
 from tracking.pose import Pose, PoseSpace
 from tracking.solver import ConvergenceCriteria, FitResult, LMOptions, fit
 from tracking.terms.base import Term
@@ -67,6 +67,9 @@ class TrackOptions:
             ``s`` every ``s``-th model and observed vertex is used (the last must be 1).
         criteria: when each level's ICP loop stops; ``None``: the metric's defaults
             (:meth:`ConvergenceCriteria.for_metric`).
+        normal_radius: point-to-plane uses observed normals fitted over this radius, in model
+            edges (:func:`~tracking.observation.fitted_normals`: robust to reconstruction
+            noise); 0 uses the mesh's own vertex normals.
     """
 
     method: str = "full"
@@ -76,6 +79,7 @@ class TrackOptions:
     prediction: str = "constant-velocity"
     strides: tuple[int, ...] = (4, 1)
     criteria: ConvergenceCriteria | None = None
+    normal_radius: float = 3.0
     lm: LMOptions = field(default_factory=LMOptions)
     suspect: SuspectRule = field(default_factory=SuspectRule)
 
@@ -90,6 +94,8 @@ class TrackOptions:
             )
         if not self.strides or any(int(s) != s or s < 1 for s in self.strides):
             raise TrackingError(f"strides must be whole numbers >= 1, not {self.strides}")
+        if not self.normal_radius >= 0:
+            raise TrackingError(f"normal_radius must be >= 0, not {self.normal_radius}")
         if self.strides[-1] != 1:
             raise TrackingError(f"the last stride must be 1 (all vertices), not {self.strides}")
 
@@ -106,7 +112,8 @@ class FrameResult:
         converged: the fit met its convergence criteria.
         status: ``"ok"``, ``"suspect"``, or ``"missing"`` (no usable observation: the previous
             pose carried forward, ``energy`` and ``rms`` NaN).
-        start: where the kept fit started: ``"prediction"``, ``"previous"`` or ``"rest"``.
+        start: where the kept fit started: ``"prediction"``, ``"previous"``, ``"last ok"`` (the
+            last frame that was not suspect) or ``"rest"``.
         seconds: wall time of the frame; ``timings``: its seconds per stage (search, jacobian,
             solve).
         reason: why a ``"missing"`` frame had no observation; ``None`` otherwise.
@@ -161,6 +168,8 @@ class Tracker:
         self.reliability = self.options.reliability if uses_reliability else None
         self.criteria = self.options.criteria or ConvergenceCriteria.for_metric(self.options.metric)
         self.results: list[FrameResult] = []
+        # Called after each level's fit (e.g. to advance a progress bar by its iterations).
+        self.on_fit: Callable[[FitResult], None] = lambda result: None
 
     def track(self, observations: Iterable[Observation]) -> Iterator[FrameResult]:
         """Track each frame in turn, yielding its result as soon as it is known."""
@@ -177,6 +186,7 @@ class Tracker:
         start = time.perf_counter()
         timings = Timings()
         with timings.measure("search"):
+            observation = self._with_fitted_normals(observation)
             observed = self.index(observation.points)
         if not self.results:
             tries = [self._attempt("rest", *self._reference(observation, observed, timings))]
@@ -203,6 +213,13 @@ class Tracker:
         )
         self.results.append(frame)
         return frame
+
+    def _with_fitted_normals(self, observation: Observation) -> Observation:
+        radius = self.options.normal_radius * self.model.edge
+        if self.options.metric != "point-to-plane" or radius <= 0 or observation.normals is None:
+            return observation
+        normals = fitted_normals(observation.points, observation.normals, radius)
+        return replace(observation, normals=normals)
 
     def carry(self, reason: str) -> FrameResult:
         """A frame with no usable observation: the previous pose carried forward, "missing".
@@ -258,6 +275,7 @@ class Tracker:
                 self.options.lm,
                 timings,
             )
+            self.on_fit(result)
             pose = result.pose
             iterations, lm_steps = iterations + result.iterations, lm_steps + result.lm_steps
         return data, FitResult(pose, result.energy, iterations, lm_steps, result.converged)
@@ -281,13 +299,17 @@ class Tracker:
         return data, [data]
 
     def _starts(self) -> list[tuple[str, Pose]]:
-        """Where to start the fit: the prediction, if there is one, then the previous pose."""
+        """Where to start the fit: the prediction, if there is one, then the previous pose,
+        then (after a suspect frame) the last pose that was not suspect."""
         previous = self.results[-1]
         starts = [("previous", previous.pose)]
         if self.options.prediction == "constant-velocity" and len(self.results) >= 2:
             before = self.results[-2]
             if previous.status == "ok" and before.status == "ok":
                 starts.insert(0, ("prediction", self.space.predict(previous.pose, before.pose)))
+        last_ok = next(r for r in reversed(self.results) if r.status != "suspect")
+        if last_ok.pose is not previous.pose:
+            starts.append(("last ok", last_ok.pose))
         return starts
 
     def _displacement(self, a: Pose, b: Pose) -> float:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,7 @@ from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply, write_ply
 from tracking.errors import TrackingError
+from tracking.gaps import fill_gaps
 from tracking.kinematics import local_rotations
 from tracking.model import SkinBoneModel, build_model
 from tracking.observation import Observation
@@ -25,14 +28,12 @@ from tracking.skeleton import Skeleton
 from tracking.solver import ConvergenceCriteria
 from tracking.terms.contact import ContactOptions
 from tracking.terms.data import METRICS
-from tracking.terms.reliability import ReliabilityOptions
 from tracking.tracker import METHODS, PREDICTIONS, FrameResult, Tracker, TrackOptions
 
 OUTPUTS = ("track.json", "motion.bvh", "model")
 
 
 def add_parser(subparsers) -> None:
-    defaults = TrackOptions()
     p = subparsers.add_parser(
         "track",
         help="track the skeleton through the reconstructed meshes",
@@ -43,57 +44,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("capture", type=Path, help="capture directory (with skeleton.json)")
     p.add_argument("out", type=Path, help="output directory; meshes are read from OUT/meshes")
     p.add_argument("--meshes", type=Path, help="read <frame>.ply from this folder instead")
-    p.add_argument(
-        "--method",
-        choices=list(METHODS),
-        default=defaults.method,
-        help="icp: all weights 1; rho_c: contact only; rho_p: reliability only; full: both "
-        f"(default {defaults.method})",
-    )
-    p.add_argument(
-        "--alpha-c", type=float, help="rho_c steepness, 1/m (default 4 / tau_c)", metavar="A"
-    )
-    p.add_argument(
-        "--tau-c",
-        type=float,
-        metavar="T",
-        help="rho_c midpoint, metres (default: the model mesh's median edge)",
-    )
-    p.add_argument(
-        "--alpha-p",
-        type=float,
-        default=defaults.reliability.alpha,
-        metavar="A",
-        help=f"rho_p steepness per unit of ZNCC (default {defaults.reliability.alpha:g})",
-    )
-    p.add_argument(
-        "--tau-p",
-        type=float,
-        default=defaults.reliability.tau,
-        metavar="T",
-        help=f"rho_p midpoint, a ZNCC value (default {defaults.reliability.tau:g})",
-    )
-    p.add_argument(
-        "--metric",
-        choices=METRICS,
-        default=defaults.metric,
-        help=f"ICP residual (default {defaults.metric}; point-to-point is the paper's)",
-    )
-    p.add_argument(
-        "--predict",
-        choices=PREDICTIONS,
-        default=defaults.prediction,
-        help="start each frame from a constant-velocity prediction or from the previous pose "
-        f"(default {defaults.prediction}; previous is the paper's)",
-    )
-    p.add_argument(
-        "--max-iterations",
-        type=int,
-        metavar="N",
-        help="most correspondence updates per frame and level (default 30 for point-to-plane, "
-        "100 for point-to-point)",
-    )
-    p.add_argument("--fps", type=float, default=25.0, help="frame rate in motion.bvh (25)")
+    add_options(p)
     p.add_argument("--force", action="store_true", help="replace earlier tracking outputs")
     p.add_argument("--quiet", action="store_true", help="print only the summary")
     p.set_defaults(run=run)
@@ -106,20 +57,20 @@ def run(args) -> int:
             f"{args.capture / 'skeleton.json'}: file not found (the tracker needs the skeleton "
             "at the first frame)"
         )
-    if not args.fps > 0:
-        raise CaptureError(f"--fps {args.fps}: must be positive")
+    settings = settings_from_args(args)
     folder = args.meshes or args.out / "meshes"
     frames = mesh_frames(folder, capture.frames)
     _refuse_overwrite(args.out, args.force)
     model = model_from_mesh(capture.skeleton, read_mesh(folder / f"{frames[0]}.ply"))
-    options = track_options(args, model)
+    options = settings.options_for(model)
     tracker = Tracker(model, options)
-    for frame in frames:
-        observation, reason = load_observation(folder / f"{frame}.ply", options)
-        result = tracker.step(observation) if observation else tracker.carry(reason)
+
+    def show(frame: str, result: FrameResult) -> None:
         if not args.quiet:
-            print(_progress(frame, result), file=sys.stderr)
-    write_outputs(args.out, tracker, frames, args.fps)
+            print(progress_line(frame, result), file=sys.stderr)
+
+    track_frames(tracker, folder, frames, show)
+    write_outputs(args.out, tracker, frames, settings.fps)
     print(summary(tracker, frames, args.out))
     return 0
 
@@ -141,6 +92,20 @@ def mesh_frames(folder: Path, capture_frames) -> list[str]:
             "capture's first frame, the frame skeleton.json describes"
         )
     return list(capture_frames[: present[-1] + 1])
+
+
+def track_frames(
+    tracker: Tracker,
+    folder: Path,
+    frames: list[str],
+    on_frame: Callable[[str, FrameResult], None],
+) -> None:
+    """Track each frame's ``folder/<frame>.ply`` in turn, calling ``on_frame`` after each; a
+    frame without a usable mesh carries the previous pose forward."""
+    for frame in frames:
+        observation, reason = load_observation(folder / f"{frame}.ply", tracker.options)
+        result = tracker.step(observation) if observation else tracker.carry(reason)
+        on_frame(frame, result)
 
 
 def load_observation(path: Path, options: TrackOptions) -> tuple[Observation | None, str]:
@@ -185,22 +150,114 @@ def observation_from_mesh(mesh: Mesh, path: Path, options: TrackOptions) -> Obse
         raise CaptureError(f"{path}: {exc}") from None
 
 
-def track_options(args, model: SkinBoneModel) -> TrackOptions:
-    """Options from the command line; rho_c's defaults come from the model's resolution."""
-    contact = ContactOptions.derived(model.edge, alpha=args.alpha_c, tau=args.tau_c)
-    overrides = {}
+@dataclass(frozen=True)
+class TrackSettings:
+    """Everything the tracking step is told; also the ``[track]`` table of a run's config.toml.
+
+    Attributes:
+        tracker: the tracker's options; their ``contact`` stays ``None`` here, rho_c is set by
+            ``alpha_c`` and ``tau_c``, and ``criteria`` ``None`` means the metric's defaults.
+        alpha_c: rho_c steepness, 1/m (``None``: 4 / tau_c).
+        tau_c: rho_c midpoint, metres (``None``: the model mesh's median edge); see
+            :meth:`ContactOptions.derived`.
+        fps: frame rate written to motion.bvh (default 25).
+    """
+
+    tracker: TrackOptions = field(default_factory=TrackOptions)
+    alpha_c: float | None = None
+    tau_c: float | None = None
+    fps: float = 25.0
+
+    def __post_init__(self):
+        if not self.fps > 0:
+            raise CaptureError(f"fps {self.fps}: must be positive")
+        if self.tracker.contact is not None:
+            raise CaptureError("rho_c is set by alpha_c and tau_c, not by tracker.contact")
+
+    def options_for(self, model: SkinBoneModel) -> TrackOptions:
+        """The tracker's options for ``model``, with rho_c derived from its mesh resolution."""
+        contact = ContactOptions.derived(model.edge, alpha=self.alpha_c, tau=self.tau_c)
+        return replace(self.tracker, contact=contact)
+
+
+def add_options(p) -> None:
+    """The tracking flags, shared by `mvcap track` and `mvcap run`; each is ``None`` when not
+    given, so that :func:`settings_from_args` keeps the base value."""
+    defaults = TrackSettings()
+    tracker = defaults.tracker
+    p.add_argument(
+        "--method",
+        choices=list(METHODS),
+        help="icp: all weights 1; rho_c: contact only; rho_p: reliability only; full: both "
+        f"(default {tracker.method})",
+    )
+    p.add_argument(
+        "--alpha-c", type=float, help="rho_c steepness, 1/m (default 4 / tau_c)", metavar="A"
+    )
+    p.add_argument(
+        "--tau-c",
+        type=float,
+        metavar="T",
+        help="rho_c midpoint, metres (default: the model mesh's median edge)",
+    )
+    p.add_argument(
+        "--alpha-p",
+        type=float,
+        metavar="A",
+        help=f"rho_p steepness per unit of ZNCC (default {tracker.reliability.alpha:g})",
+    )
+    p.add_argument(
+        "--tau-p",
+        type=float,
+        metavar="T",
+        help=f"rho_p midpoint, a ZNCC value (default {tracker.reliability.tau:g})",
+    )
+    p.add_argument(
+        "--metric",
+        choices=METRICS,
+        help=f"ICP residual (default {tracker.metric}; point-to-point is the paper's)",
+    )
+    p.add_argument(
+        "--predict",
+        choices=PREDICTIONS,
+        help="start each frame from a constant-velocity prediction or from the previous pose "
+        f"(default {tracker.prediction}; previous is the paper's)",
+    )
+    p.add_argument(
+        "--max-iterations",
+        type=int,
+        metavar="N",
+        help="most correspondence updates per frame and level (default 30 for point-to-plane, "
+        "100 for point-to-point)",
+    )
+    p.add_argument("--fps", type=float, help=f"frame rate in motion.bvh (default {defaults.fps:g})")
+
+
+def settings_from_args(args, base: TrackSettings | None = None) -> TrackSettings:
+    """``base`` (default: the defaults) with the flags of :func:`add_options` that were given
+    applied over it."""
+    base = base or TrackSettings()
+    if args.fps is not None and not args.fps > 0:
+        raise CaptureError(f"--fps {args.fps}: must be positive")
+    tracker = base.tracker
+    given = {"method": args.method, "metric": args.metric, "prediction": args.predict}
+    reliability = {"alpha": args.alpha_p, "tau": args.tau_p}
+    tracker = replace(
+        tracker,
+        reliability=replace(tracker.reliability, **_given(reliability)),
+        **_given(given),
+    )
     if args.max_iterations is not None:
         if args.max_iterations < 1:
             raise CaptureError(f"--max-iterations {args.max_iterations}: must be at least 1")
-        overrides["max_iteration"] = args.max_iterations
-    return TrackOptions(
-        method=args.method,
-        contact=contact,
-        reliability=ReliabilityOptions(alpha=args.alpha_p, tau=args.tau_p),
-        metric=args.metric,
-        prediction=args.predict,
-        criteria=ConvergenceCriteria.for_metric(args.metric, **overrides),
-    )
+        criteria = tracker.criteria or ConvergenceCriteria.for_metric(tracker.metric)
+        tracker = replace(tracker, criteria=replace(criteria, max_iteration=args.max_iterations))
+    own = {"alpha_c": args.alpha_c, "tau_c": args.tau_c, "fps": args.fps}
+    return replace(base, tracker=tracker, **_given(own))
+
+
+def _given(values: dict) -> dict:
+    return {key: value for key, value in values.items() if value is not None}
 
 
 def _refuse_overwrite(out: Path, force: bool) -> None:
@@ -221,8 +278,8 @@ def write_outputs(out: Path, tracker: Tracker, frames: list[str], fps: float) ->
         )
         write_ply(tmp / "model.ply", mesh)
         write_skeleton(tmp / "skeleton.json", model.skeleton)
-    write_json(out / "track.json", track_record(tracker, frames))
-    results = tracker.results
+    results = fill_gaps(tracker.space, tracker.results)
+    write_json(out / "track.json", track_record(tracker, frames, results))
     write_bvh(
         out / "motion.bvh",
         model.skeleton,
@@ -232,10 +289,9 @@ def write_outputs(out: Path, tracker: Tracker, frames: list[str], fps: float) ->
     )
 
 
-def track_record(tracker: Tracker, frames: list[str]) -> dict:
+def track_record(tracker: Tracker, frames: list[str], results: list[FrameResult]) -> dict:
     """track.json: the shared schema, per frame the pose and fit, and the tracker's settings."""
     skeleton = tracker.model.skeleton
-    results = tracker.results
     track = Track(
         list(skeleton.names),
         skeleton.parents.tolist(),
@@ -289,7 +345,7 @@ def _finite_or_none(value: float) -> float | None:
     return value if np.isfinite(value) else None
 
 
-def _progress(frame: str, result: FrameResult) -> str:
+def progress_line(frame: str, result: FrameResult) -> str:
     if result.status == "missing":
         return f"tracked frame {frame}: missing ({result.reason}), previous pose carried forward"
     return (

@@ -102,3 +102,22 @@ def test_prediction_ignores_the_spin_of_a_limb_about_its_axis():
 def test_a_skeleton_without_bones_cannot_be_tracked():
     with pytest.raises(TrackingError, match="at least one bone"):
         PoseSpace(Skeleton(("root",), [-1], [[0, 0, 0]]))
+
+
+def test_interpolation_halves_the_turn_and_keeps_the_bones(space):
+    rng = np.random.default_rng(3)
+    a, b = random_pose(space, rng), random_pose(space, rng)
+    mid = space.interpolate(a, b, 0.5)
+    assert np.allclose(mid.root, (a.root + b.root) / 2)
+    half = Rotation.from_matrix(mid.rotations).inv() * Rotation.from_matrix(b.rotations)
+    whole = Rotation.from_matrix(a.rotations).inv() * Rotation.from_matrix(b.rotations)
+    assert np.allclose(2 * half.magnitude(), whole.magnitude())
+    assert np.allclose(space.joints(space.interpolate(a, b, 1.0)), space.joints(b))
+    parent, child = space.skeleton.bones.T
+    for pose in (a, mid):
+        joints = space.joints(pose)
+        rest = space.skeleton.positions
+        assert np.allclose(
+            np.linalg.norm(joints[child] - joints[parent], axis=1),
+            np.linalg.norm(rest[child] - rest[parent], axis=1),
+        )

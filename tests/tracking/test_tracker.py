@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from recon.mesh import Mesh
 from tracking.errors import TrackingError
+from tracking.gaps import fill_gaps
 from tracking.observation import Observation
 from tracking.terms.data import METRICS
 from tracking.tracker import Tracker, TrackOptions
@@ -90,11 +92,52 @@ def test_a_bad_frame_is_suspect_and_tracking_goes_on(apart):
     assert bad.status == "suspect"
     after = tracker.step(apart.observe(apart.surface(truth)))
     assert len(tracker.results) == 4 and np.isfinite(after.joints).all()
-    assert after.start == "previous"  # no prediction from a suspect frame
+    assert after.start != "prediction"  # no prediction from a suspect frame
     assert joint_error(apart, after, truth) < 0.1 * 0.03
 
 
+def test_a_missing_frame_carries_the_pose_and_is_filled_in_between(apart):
+    truth = perturbed(apart, seed=5, translation=0.01, rotation=0.02)
+    tracker = Tracker(apart.model, TrackOptions(method="icp"))
+    tracker.step(apart.observe(apart.surface(apart.space.rest())))
+    carried = tracker.carry("no mesh")
+    assert carried.status == "missing" and carried.pose is tracker.results[0].pose
+    after = tracker.step(apart.observe(apart.surface(truth)))
+    assert after.start == "previous" and joint_error(apart, after, truth) < 0.1 * 0.03
+    filled = fill_gaps(tracker.space, tracker.results)
+    middle = tracker.space.interpolate(tracker.results[0].pose, after.pose, 0.5)
+    assert filled[1].status == "missing" and filled[1].start == "interpolated"
+    assert np.allclose(filled[1].joints, tracker.space.joints(middle))
+    assert filled[0] is tracker.results[0] and filled[2] is after
+
+
+def test_the_model_frame_cannot_be_missing(apart):
+    with pytest.raises(TrackingError, match="model's own frame"):
+        Tracker(apart.model).carry("no mesh")
+
+
+def test_noisy_normals_are_refitted_for_point_to_plane(apart):
+    """1 cm noise on 3 cm edges: the mesh's own normals point anywhere, fitted ones do not."""
+    truth = perturbed(apart, seed=6, translation=0.01, rotation=0.02)
+    mesh = apart.surface(truth)
+    rng = np.random.default_rng(1)
+    noisy = mesh.vertices + rng.normal(scale=0.01, size=mesh.vertices.shape)
+    raw = Mesh(noisy, mesh.faces).with_vertex_normals()
+    observation = Observation(noisy, raw.normals, np.full(len(noisy), 0.9))
+    _, own = track_one(apart, observation, method="icp", normal_radius=0)
+    _, fitted = track_one(apart, observation, method="icp")
+    assert joint_error(apart, fitted, truth) < 0.5 * joint_error(apart, own, truth)
+    assert joint_error(apart, fitted, truth) < 0.01
+
+
 def test_options_are_checked():
-    for bad in ({"method": "nope"}, {"metric": "nope"}, {"prediction": "nope"}, {"strides": (0,)}):
+    bad_options = (
+        {"method": "nope"},
+        {"metric": "nope"},
+        {"prediction": "nope"},
+        {"strides": (0,)},
+        {"normal_radius": -1.0},
+    )
+    for bad in bad_options:
         with pytest.raises(TrackingError):
             TrackOptions(**bad)
