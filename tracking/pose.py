@@ -127,36 +127,47 @@ class PoseSpace:
 
     def interpolate(self, a: Pose, b: Pose, s: float) -> Pose:
         """The pose a share ``s`` in [0, 1] of the way from ``a`` to ``b``: the root along the
-        line, each joint's world rotation along the shortest arc (slerp)."""
-        start = Rotation.from_matrix(a.rotations)
-        turn = (start.inv() * Rotation.from_matrix(b.rotations)).as_rotvec()
-        rotations = (start * Rotation.from_rotvec(s * turn)).as_matrix()
-        return Pose((1 - s) * a.root + s * b.root, rotations)
+        line, each joint turned by that share of its move (:meth:`_moves`)."""
+        return self._moved(a, self._moves(a, b, s), (1 - s) * a.root + s * b.root)
 
     def predict(self, previous: Pose, before: Pose) -> Pose:
-        """Constant-velocity prediction: the root and each joint's world rotation repeat their
-        last move (``G = (G_prev G_before^T) G_prev``).
+        """Constant-velocity prediction: the root and each joint repeat their last move."""
+        moves = self._moves(before, previous, 1.0)
+        return self._moved(previous, moves, 2 * previous.root - before.root)
 
-        A joint with a single bone below it repeats only the swing of that bone (the rotation
-        along the great circle from its direction before to its direction now), not its spin
-        about its own axis: the spin of a round limb is barely constrained by the data and
-        wanders from frame to frame, and repeating it would turn the swing the wrong way.
+    def _moves(self, a: Pose, b: Pose, share: float) -> np.ndarray:
+        """``(J, 3, 3)`` world rotations turning each active joint ``share`` of the way from
+        ``a`` to ``b`` (identity for leaves), along the shortest arc.
+
+        A joint with a single bone below it moves only by the swing of that bone (the
+        rotation along the great circle from its direction in ``a`` to that in ``b``), not by
+        its spin about its own axis: the spin of a round limb is barely constrained by the
+        data and wanders from frame to frame, and mixing it in turns the swing the wrong way
+        (paper-cg t15 was predicted 37 cm off).
         """
-        rotations = previous.rotations.copy()
+        moves = np.tile(np.eye(3), (len(a.rotations), 1, 1))
         rest = self.skeleton.positions
         for j in self.active:
             children = np.flatnonzero(self.skeleton.parents == j)
             if len(children) == 1:
                 bone = rest[children[0]] - rest[j]
-                move = _swing(before.rotations[j] @ bone, previous.rotations[j] @ bone)
+                whole = _swing(a.rotations[j] @ bone, b.rotations[j] @ bone)
             else:
-                move = previous.rotations[j] @ before.rotations[j].T
-            rotations[j] = move @ previous.rotations[j]
-        local = local_rotations(self.skeleton, previous.rotations)
+                whole = b.rotations[j] @ a.rotations[j].T
+            moves[j] = Rotation.from_rotvec(
+                share * Rotation.from_matrix(whole).as_rotvec()
+            ).as_matrix()
+        return moves
+
+    def _moved(self, pose: Pose, moves: np.ndarray, root: np.ndarray) -> Pose:
+        """``pose`` with each active joint's world rotation turned by ``moves``; leaves keep
+        their rotation relative to the parent."""
+        rotations = np.einsum("jab,jbc->jac", moves, pose.rotations)
+        local = local_rotations(self.skeleton, pose.rotations)
         for j, parent in enumerate(self.skeleton.parents):
             if parent >= 0 and j not in self.active:
                 rotations[j] = rotations[parent] @ local[j]
-        return Pose(2 * previous.root - before.root, rotations)
+        return Pose(root, rotations)
 
 
 def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -104,20 +104,20 @@ def test_a_skeleton_without_bones_cannot_be_tracked():
         PoseSpace(Skeleton(("root",), [-1], [[0, 0, 0]]))
 
 
-def test_interpolation_halves_the_turn_and_keeps_the_bones(space):
+def test_interpolation_swings_each_bone_halfway_and_keeps_the_bones(space):
     rng = np.random.default_rng(3)
     a, b = random_pose(space, rng), random_pose(space, rng)
     mid = space.interpolate(a, b, 0.5)
     assert np.allclose(mid.root, (a.root + b.root) / 2)
-    half = Rotation.from_matrix(mid.rotations).inv() * Rotation.from_matrix(b.rotations)
-    whole = Rotation.from_matrix(a.rotations).inv() * Rotation.from_matrix(b.rotations)
-    assert np.allclose(2 * half.magnitude(), whole.magnitude())
     assert np.allclose(space.joints(space.interpolate(a, b, 1.0)), space.joints(b))
     parent, child = space.skeleton.bones.T
-    for pose in (a, mid):
-        joints = space.joints(pose)
-        rest = space.skeleton.positions
-        assert np.allclose(
-            np.linalg.norm(joints[child] - joints[parent], axis=1),
-            np.linalg.norm(rest[child] - rest[parent], axis=1),
-        )
+    single = [np.sum(parent == p) == 1 for p in parent]
+    directions = []
+    for pose in (a, mid, b):
+        bones = space.joints(pose)[child] - space.joints(pose)[parent]
+        rest = space.skeleton.positions[child] - space.skeleton.positions[parent]
+        assert np.allclose(np.linalg.norm(bones, axis=1), np.linalg.norm(rest, axis=1))
+        directions.append(bones / np.linalg.norm(bones, axis=1)[:, None])
+    angle = lambda u, v: np.arccos(np.clip(np.einsum("ij,ij->i", u, v), -1, 1))  # noqa: E731
+    first, second = angle(directions[0], directions[1]), angle(directions[1], directions[2])
+    assert np.allclose(first[single], second[single], atol=1e-6)
