@@ -1,14 +1,12 @@
-"""Visual hull: speed and memory against a dense-grid baseline; quality on paper-cg, Middlebury.
+"""Visual hull alone: quality on paper-cg and Middlebury.
 
-    python -m bench recon_hull [speed] [--capture DIR] [--frame 7]
+    python -m bench recon_hull [middlebury] [--data ../shared/data/middlebury]
     python -m bench recon_hull quality --capture DIR [--voxel 0.01]
-    python -m bench recon_hull middlebury [--data ../shared/data/middlebury]
 
-``speed`` times the hull at 2, 1 and 0.5 cm on one paper-cg frame (rendered at 1024x768 unless
-``--capture`` names a rendered paper-cg capture) and, in the same run, the plain dense-grid hull:
-every voxel centre of a 3 x 3 x 2.2 m box at 1 cm projected into every mask. ``quality`` measures
-accuracy and completeness of the hull per frame against the true surface; ``middlebury`` the
-silhouette re-projection IoU of the dino and temple hulls.
+``quality`` measures accuracy, how deep the deepest vertex lies inside the object and
+completeness of the hull per frame against the true surface; ``middlebury`` the silhouette
+re-projection IoU of the dino and temple hulls at the automatic grey threshold and at the data's
+README threshold. Speed and memory against the dense-grid baseline: ``bench/recon_refine.py``.
 """
 
 from __future__ import annotations
@@ -20,102 +18,33 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from bench.common import max_rss_mib, measured, save
+from bench.common import measured, save
 from data_tools.capture import load_capture
 from data_tools.middlebury import background_threshold, load_middlebury
 from data_tools.synth.paper_cg import make_paper_cg
-from data_tools.synth.render import BodyRenderer, Lighting
 from recon.mesh_io import read_ply
 from recon.metrics import distance_to_mesh, reprojection_iou, sample_surface
 from recon.visual_hull import HullOptions, visual_hull
 
 ROOT = Path(__file__).resolve().parents[1]
-BASELINE_BOX = (np.array([-1.5, -1.5, 0.0]), np.array([1.5, 1.5, 2.2]))  # metres
-VOXELS = (0.02, 0.01, 0.005)
 COMPLETE_WITHIN = 0.01  # metres
 README_THRESHOLDS = {"dinoSparseRing": 12, "templeSparseRing": 25}  # ../shared/data/README.md
 
 
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench recon_hull")
-    parser.add_argument(
-        "mode", nargs="?", default="speed", choices=["speed", "quality", "middlebury"]
-    )
+    parser.add_argument("mode", nargs="?", default="middlebury", choices=["quality", "middlebury"])
     parser.add_argument("--capture", type=Path, help="a rendered paper-cg capture (mvcap synth)")
-    parser.add_argument("--frame", type=int, default=7, help="frame index for speed (default 7)")
     parser.add_argument("--voxel", type=float, default=0.01, help="voxel for quality, metres")
     parser.add_argument("--data", type=Path, default=ROOT.parent / "shared" / "data" / "middlebury")
     args = parser.parse_args(argv)
-    if args.mode == "speed":
-        results = speed(args.capture, args.frame)
-    elif args.mode == "quality":
+    if args.mode == "quality":
         if args.capture is None:
             parser.error("quality needs --capture (render it with `mvcap synth paper-cg DIR`)")
         results = quality(args.capture, args.voxel)
     else:
         results = middlebury(args.data)
     print(f"saved {save(f'recon_hull_{args.mode}', results)}")
-
-
-# ---------------------------------------------------------------------------- speed
-def speed(capture: Path | None, frame: int) -> dict:
-    cameras, masks = _paper_cg_frame(capture, frame)
-    results: dict = {
-        "frame": frame,
-        "cameras": len(cameras),
-        "size": [cameras[0].width, cameras[0].height],
-    }
-    with measured(results, "dense_baseline_1cm"):
-        inside = dense_grid_hull(cameras, masks, *BASELINE_BOX, 0.01)
-    results["dense_baseline_1cm"]["voxels_inside"] = int(inside.sum())
-    del inside
-    for voxel in VOXELS:
-        key = f"hull_{voxel * 100:g}cm"
-        with measured(results, key):
-            hull = visual_hull(cameras, masks, HullOptions(voxel=voxel))
-        results[key] |= {
-            "voxels_inside": int(hull.volume.inside.sum()),
-            "grid": list(hull.volume.grid.shape),
-            "vertices": hull.mesh.n_vertices,
-        }
-    base = results["dense_baseline_1cm"]
-    hull = results["hull_1cm"]
-    results["speedup_1cm"] = round(base["seconds"] / hull["seconds"], 1)
-    results["memory_ratio_1cm"] = round(base["peak_mib"] / hull["peak_mib"], 1)
-    results["max_rss_mib"] = round(max_rss_mib())
-    for key in ("dense_baseline_1cm", *(f"hull_{v * 100:g}cm" for v in VOXELS)):
-        r = results[key]
-        print(f"{key:20s} {r['seconds']:8.2f} s {r['peak_mib']:8.1f} MiB  in {r['voxels_inside']}")
-    speedup, memory = results["speedup_1cm"], results["memory_ratio_1cm"]
-    print(f"hull at 1 cm: {speedup}x faster, {memory}x less memory than the dense grid")
-    return results
-
-
-def dense_grid_hull(cameras, masks, lo: np.ndarray, hi: np.ndarray, voxel: float) -> np.ndarray:
-    """The plain baseline: ``(X, Y, Z) bool``, every voxel centre in ``lo..hi`` tested in every
-    mask (nearest pixel); a camera does not carve points outside its image."""
-    axes = [np.arange(a + voxel / 2, b, voxel) for a, b in zip(lo, hi)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    inside = np.ones(len(points), dtype=bool)
-    for cam, mask in zip(cameras, masks):
-        uv, _ = cam.project(points)
-        seen = cam.in_image(uv)
-        u = np.clip(np.rint(uv[seen, 0]).astype(np.int64), 0, cam.width - 1)
-        v = np.clip(np.rint(uv[seen, 1]).astype(np.int64), 0, cam.height - 1)
-        inside[seen] &= mask[v, u]
-    return inside.reshape([len(a) for a in axes])
-
-
-def _paper_cg_frame(capture: Path | None, frame: int):
-    if capture is not None:
-        cap = load_capture(capture)
-        frame_id = cap.frames[frame]
-        return list(cap.cameras), [cap.mask(cam.name, frame_id) for cam in cap.cameras]
-    scene = make_paper_cg()
-    views = BodyRenderer(scene.body).render(
-        scene.poses[frame], scene.cameras, Lighting(), np.random.default_rng(0)
-    )
-    return scene.cameras, [mask for _, mask in views]
 
 
 # ---------------------------------------------------------------------------- quality

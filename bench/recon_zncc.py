@@ -1,7 +1,8 @@
 """Visibility and per-vertex ZNCC on a paper-cg frame: seconds per part, and two occlusion tests.
 
 The true paper-cg surface at 1 cm edges (about 22k vertices) seen by the 15 XGA cameras, one
-frame rendered in-process. Occlusion is tested two ways in the same run:
+frame rendered in-process or read from a paper-cg capture (``--capture``, made with the default
+seed). Occlusion is tested two ways in the same run:
 
 * shadow rays (what ``recon.visibility`` does): one ``test_occlusions`` ray per (vertex, camera)
   pair that is in the image and facing the camera;
@@ -14,17 +15,20 @@ candidate pairs. Times are also given as ratios to the depth maps, a baseline th
 ray-casting visibility pays at least once per camera.
 
     .venv/bin/python -m bench recon_zncc [--frame 7] [--edge 0.01] [--resolution 1024x768]
+                                         [--capture DIR]
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import open3d as o3d
 
 from bench.common import max_rss_mib, measured, save
+from data_tools.capture import load_capture
 from data_tools.selection import parse_resolution
 from data_tools.synth.paper_cg import make_paper_cg
 from data_tools.synth.render import BodyRenderer, Lighting
@@ -46,11 +50,8 @@ def main(argv: list[str]) -> None:
     scene = make_paper_cg(resolution=args.resolution)
     pose = scene.poses[args.frame]
     mesh = scene.body.surface_mesh(pose, args.edge)
-    rng = np.random.default_rng(0)
-    images = [
-        rgb for rgb, _ in BodyRenderer(scene.body).render(pose, scene.cameras, Lighting(), rng)
-    ]
-    cameras, options = scene.cameras, VisibilityOptions()
+    cameras, images = _frame_views(scene, args)
+    options = VisibilityOptions()
     record: dict = {}
     with measured(record, "occluder (RaycastingScene)"):
         occluder = Occluder.from_mesh(mesh)
@@ -88,7 +89,20 @@ def _parse(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--frame", type=int, default=7, help="paper-cg frame (default 7)")
     parser.add_argument("--edge", type=float, default=0.01, help="mesh edge, metres")
     parser.add_argument("--resolution", type=parse_resolution, default=(1024, 768))
+    parser.add_argument("--capture", type=Path, help="read the frame's images from this capture")
     return parser.parse_args(argv)
+
+
+def _frame_views(scene, args: argparse.Namespace) -> tuple[list, list[np.ndarray]]:
+    """Cameras and ``(H, W, 3) uint8`` RGB images of the frame: the capture's, or rendered."""
+    if args.capture is not None:
+        capture = load_capture(args.capture)
+        frame = capture.frames[args.frame]
+        cameras = list(capture.cameras)
+        return cameras, [capture.image(cam.name, frame) for cam in cameras]
+    rng = np.random.default_rng(0)
+    views = BodyRenderer(scene.body).render(scene.poses[args.frame], scene.cameras, Lighting(), rng)
+    return scene.cameras, [rgb for rgb, _ in views]
 
 
 def _depth_map_visibility(mesh, cameras, index, cam_index, tolerance) -> np.ndarray:

@@ -11,7 +11,7 @@ whatever the voxel size:
 within ``max_voxels`` of ``x`` (for a capsule of radius r: r). A web or wedge that the hull spans
 between thicker parts (paper-cg's phantom membranes, the ridges along its arms) gets the band of
 those parts, deep enough for photo-consistency to carve it; so does a thin real part next to a
-thick one, which only the photo-consistency then keeps (docs/recon-refine.md measures the
+thick one, which only the photo-consistency then keeps (docs/reconstruction.md measures the
 alternative, the ball-based :func:`local_half_thickness`). A voxel is in the band when its
 distance to the nearest outside voxel centre is below ``depth``. The deepest voxel of every
 connected part of the hull is always core, so no part lies wholly in the band.

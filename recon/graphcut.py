@@ -28,7 +28,7 @@ minimum s-t cut of the band's voxel graph (PyMaxflow):
   raises each voxel's ``lambda`` to at least ``balloon * 2 / T``, ``T`` the local
   half-thickness (:func:`recon.band.local_half_thickness`), the ratio of a cylinder of radius
   ``T``. That keeps thin real parts that photo-consistency cannot confirm, and also the thin
-  phantom webs it would carve: off by default (docs/recon-refine.md).
+  phantom webs it would carve: off by default (docs/reconstruction.md).
 
 Parts of the inside that the cut separates from the core are dropped, and the labelling is
 meshed smoothly (:func:`refined_field`): where nothing was carved the field, and so the mesh, is
@@ -65,7 +65,7 @@ class RefineOptions:
         band: how deep the band reaches (:class:`recon.band.BandOptions`).
         cost: how its voxels are scored (:class:`recon.band_cost.CostOptions`).
         balloon: ``lambda`` over the hull's area-to-volume ratio (default 1: see the module
-            notes; measured against 0.5 and 1.5 in docs/recon-refine.md).
+            notes; measured against 0.5 and 1.5 in docs/reconstruction.md).
         smoothing: Gaussian sigma, voxels, of the carved labelling before marching cubes
             (default 1: no staircase, edges of about a voxel).
         thin_parts: raise the ballooning of thin parts to that of a cylinder of their local

@@ -8,7 +8,7 @@ product of two of them is their ZNCC; a point's ZNCC is the weighted mean over t
 cameras that see it, and -1 where fewer than two cameras see it.
 
 Where the paper averages all pairs equally, we weight them (``ZnccOptions``, measured in
-docs/recon-zncc.md): pairs of cameras more than 45 degrees apart are left out where closer pairs
+docs/reconstruction.md): pairs of cameras more than 45 degrees apart are left out where closer pairs
 exist, and each pair counts ``(cos a cos b) ** 2`` for its angles of view ``a``, ``b``. Wide and
 grazing pairs shift a patch by several pixels for a surface error of a few millimetres, so with
 equal weights a surface that is merely 5 mm off scores as low as a phantom; with the weights the
