@@ -7,6 +7,7 @@ split into search (KD-tree builds and queries, rho_c included), Jacobian (normal
 solve (damped steps and trial energies)::
 
     python -m bench track_speed [--scene paper-cg] [--frames 8] [--edge 0.01]
+    python -m bench track_speed --capture CAPTURE --meshes OUT/meshes   # recon's meshes
 """
 
 from __future__ import annotations
@@ -19,13 +20,13 @@ import numpy as np
 import open3d as o3d
 
 from bench.common import save
-from bench.track_accuracy import synthetic_sequence
+from bench.track_accuracy import given_sequence, synthetic_sequence
 from data_tools.commands.track import model_from_mesh, observation_from_mesh
 from data_tools.selection import parse_resolution
 from data_tools.synth.observe import Degradation
 from tracking.tracker import Tracker, TrackOptions
 
-STAGES = ("search", "jacobian", "solve")
+STAGES = ("normals", "search", "jacobian", "solve")
 
 
 class FlannLoopIndex:
@@ -81,14 +82,21 @@ def main(argv: list[str]) -> None:
     p.add_argument("--frames", type=int, default=8, help="first N frames (8)")
     p.add_argument("--edge", type=float, default=0.01, help="mesh edge, metres (0.01)")
     p.add_argument("--clean", action="store_true", help="true surface instead of degraded")
+    p.add_argument("--capture", type=Path, help="track given meshes against this capture's truth")
+    p.add_argument("--meshes", type=Path, help="with --capture: the folder of <frame>.ply")
     args = p.parse_args(argv)
-    skeleton, truth, meshes, _ = synthetic_sequence(
-        args.scene,
-        args.edge,
-        parse_resolution("160x120"),
-        None if args.clean else Degradation(),
-        frames=args.frames,
-    )
+    if args.capture:
+        skeleton, truth, meshes, _, _ = given_sequence(args.capture, args.meshes, False)
+        meshes, truth = meshes[: args.frames], truth[: args.frames]
+        args.scene = args.capture.name
+    else:
+        skeleton, truth, meshes, _ = synthetic_sequence(
+            args.scene,
+            args.edge,
+            parse_resolution("160x120"),
+            None if args.clean else Degradation(),
+            frames=args.frames,
+        )
     results = {
         "batched": run(skeleton, meshes, truth, {}),
         "flann_loop": run(skeleton, meshes, truth, {"index": FlannLoopIndex}),

@@ -114,8 +114,8 @@ class FrameResult:
             pose carried forward, ``energy`` and ``rms`` NaN).
         start: where the kept fit started: ``"prediction"``, ``"previous"``, ``"last ok"`` (the
             last frame that was not suspect) or ``"rest"``.
-        seconds: wall time of the frame; ``timings``: its seconds per stage (search, jacobian,
-            solve).
+        seconds: wall time of the frame; ``timings``: its seconds per stage (normals, search,
+            jacobian, solve).
         reason: why a ``"missing"`` frame had no observation; ``None`` otherwise.
     """
 
@@ -185,8 +185,9 @@ class Tracker:
         """
         start = time.perf_counter()
         timings = Timings()
-        with timings.measure("search"):
+        with timings.measure("normals"):
             observation = self._with_fitted_normals(observation)
+        with timings.measure("search"):
             observed = self.index(observation.points)
         if not self.results:
             tries = [self._attempt("rest", *self._reference(observation, observed, timings))]
