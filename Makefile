@@ -10,8 +10,14 @@ DEMO := out/demo
 
 .PHONY: demo test lint format bench system-deps clean
 
+# paper-cg rendered once (synth replaces the folder only when complete), then run, eval and
+# report; a rerun resumes (--force: a changed default configuration redoes only what it changes).
 demo: $(STAMP)
-	$(BIN)/mvcap synth paper-cg $(DEMO)/paper-cg --force --quiet
+	@test -f $(DEMO)/capture/skeleton.json || $(BIN)/mvcap synth paper-cg $(DEMO)/capture --force --quiet
+	$(BIN)/mvcap run $(DEMO)/capture $(DEMO)/run --force --quiet
+	$(BIN)/mvcap eval $(DEMO)/run --gt $(DEMO)/capture/ground_truth --methods icp,rho_c,rho_p,full --force --quiet
+	$(BIN)/mvcap report $(DEMO)/run
+	@echo "demo report: $(abspath $(DEMO)/run/report/index.html)"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

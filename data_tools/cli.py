@@ -14,6 +14,7 @@ from data_tools.commands import (
     ingest,
     recon,
     report,
+    run,
     synth,
     track,
 )
@@ -21,7 +22,7 @@ from data_tools.errors import CaptureError
 from recon.errors import ReconError
 from tracking.errors import TrackingError
 
-COMMANDS = (synth, info, import_opencv, import_middlebury, ingest, recon, track, eval, report)
+COMMANDS = (synth, info, import_opencv, import_middlebury, ingest, recon, track, run, eval, report)
 USER_ERRORS = (CaptureError, ReconError, TrackingError)
 
 

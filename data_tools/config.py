@@ -14,6 +14,8 @@ import typing
 from pathlib import Path
 
 from data_tools.errors import CaptureError
+from recon.errors import ReconError
+from tracking.errors import TrackingError
 
 try:
     import tomllib
@@ -39,37 +41,48 @@ def to_dict(options) -> dict:
     return out
 
 
-def from_dict(cls, data: dict, where: str = "config"):
-    """An instance of dataclass ``cls`` from ``data``; missing keys keep their defaults."""
+def from_dict(cls, data: dict, where: str = ""):
+    """An instance of dataclass ``cls`` from ``data``; missing keys keep their defaults.
+
+    Errors name the dotted key under ``where`` (``""``: the top-level table), e.g.
+    ``recon.hull.voxel: expected float or str, got true``.
+    """
     if not isinstance(data, dict):
-        raise CaptureError(f"{where}: expected a table")
+        raise CaptureError(f"{where or 'config'}: expected a table")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     hints = typing.get_type_hints(cls)
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise CaptureError(f"{where}: unknown key {unknown[0]!r} (known: {', '.join(fields)})")
+        raise CaptureError(
+            f"{where or 'config'}: unknown key {unknown[0]!r} (known: {', '.join(fields)})"
+        )
     values = {}
     for name, value in data.items():
-        key = f"{where}.{name}"
-        hint = hints[name]
-        if dataclasses.is_dataclass(hint):
-            values[name] = from_dict(hint, value, key)
+        key = f"{where}.{name}" if where else name
+        table_type = _table_type(hints[name])
+        if table_type is not None and isinstance(value, dict):
+            values[name] = from_dict(table_type, value, key)
+        elif dataclasses.is_dataclass(hints[name]):
+            raise CaptureError(f"{key}: expected a table")
         else:
-            values[name] = _checked(value, hint, key)
+            values[name] = _checked(value, hints[name], key)
     try:
         return cls(**values)
-    except (ValueError, TypeError) as exc:
-        raise CaptureError(f"{where}: {exc}") from None
+    except (ValueError, TypeError, CaptureError, ReconError, TrackingError) as exc:
+        raise CaptureError(f"{where or 'config'}: {exc}") from None
 
 
 def read_toml(path: Path) -> dict:
+    """The tables of a TOML file; a missing or malformed file is a one-line error."""
     path = Path(path)
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise CaptureError(f"{path}: configuration file not found") from None
-    except tomllib.TOMLDecodeError as exc:
+    except IsADirectoryError:
+        raise CaptureError(f"{path}: is a folder, not a configuration file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise CaptureError(f"{path}: invalid TOML ({exc})") from None
 
 
@@ -102,6 +115,14 @@ def _value(value) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     raise CaptureError(f"cannot write {value!r} to TOML")
+
+
+def _table_type(hint):
+    """The dataclass a field holds (``X`` or ``X | None``), or ``None`` for a plain value."""
+    if dataclasses.is_dataclass(hint):
+        return hint
+    tables = [t for t in _allowed_types(hint) if dataclasses.is_dataclass(t)]
+    return tables[0] if len(tables) == 1 else None
 
 
 def _checked(value, hint, key: str):

@@ -20,6 +20,8 @@ from data_tools.errors import CaptureError
 from data_tools.reconstruct import ReconOptions, frame_complete, reconstruct_frame, write_frame
 from recon.errors import ReconError
 
+WAIT_FOR_WORKERS_S = 60
+
 
 @dataclass(frozen=True)
 class FrameOutcome:
@@ -49,7 +51,11 @@ def reconstruct_frames(
         workers: local processes; ``1`` runs in this process, ``None`` one per core.
         scheduler: address of an existing Dask scheduler (``tcp://host:port``); then
             ``workers`` is ignored and the cluster's workers do the work.
+        force: redo frames that are already complete.
         on_outcome: called as each frame finishes (for progress reporting).
+
+    Returns:
+        One outcome per frame, in the order of ``frames``.
     """
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = list(frames)
@@ -72,29 +78,15 @@ def reconstruct_frames(
 
 
 def _on_dask(capture_root, out, frames, options, workers, scheduler):
-    from dask.distributed import Client, LocalCluster, as_completed
+    """Outcomes as the frames finish on a Dask cluster (a new local one, or ``scheduler``'s)."""
+    from dask.distributed import Client, as_completed
+    from distributed.scheduler import KilledWorker
 
     if scheduler is not None:
         cluster = None
-        try:
-            client = Client(scheduler, timeout="10s")
-        except OSError as exc:
-            raise CaptureError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        client = _connect(scheduler)
     else:
-        n = workers or os.cpu_count() or 1
-        # One frame per process and one thread per frame: numpy's and Open3D's own thread pools
-        # would otherwise oversubscribe the cores the workers already fill.
-        threads = {
-            var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-        }
-        cluster = LocalCluster(
-            n_workers=n,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=logging.ERROR,
-            env=threads,
-        )
+        cluster = local_cluster(workers or len(os.sched_getaffinity(0)))
         client = Client(cluster)
     try:
         futures = [
@@ -102,17 +94,65 @@ def _on_dask(capture_root, out, frames, options, workers, scheduler):
             for f in frames
         ]
         for future in as_completed(futures):
-            yield future.result()
+            try:
+                yield future.result()
+            except KilledWorker:
+                raise CaptureError(
+                    f"{future.key}: the Dask worker running it died, on every retry (out of "
+                    "memory? give fewer --workers)"
+                ) from None
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
 
 
+def local_cluster(workers: int):
+    """A LocalCluster of ``workers`` processes of one thread each."""
+    from dask.distributed import LocalCluster
+
+    # One frame per process and one thread per frame: numpy's and Open3D's own thread pools
+    # would otherwise oversubscribe the cores the workers already fill.
+    threads = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    return LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        # The scheduler serves HTTP in any case: a free port, as 8787 may be another cluster's.
+        dashboard_address=":0",
+        silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
+        env=threads,
+    )
+
+
+def check_scheduler(scheduler: str) -> None:
+    """Refuse a scheduler that cannot be reached or has no worker, before a run writes."""
+    _connect(scheduler).close()
+
+
+def _connect(scheduler: str):
+    """A client of the scheduler at ``scheduler`` once it has at least one worker."""
+    from dask.distributed import Client
+
+    try:
+        client = Client(scheduler, timeout="5s")
+    except (OSError, ValueError) as exc:
+        raise CaptureError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    try:
+        client.wait_for_workers(1, timeout=WAIT_FOR_WORKERS_S)
+    except TimeoutError:
+        client.close()
+        raise CaptureError(
+            f"--scheduler {scheduler}: no worker joined within {WAIT_FOR_WORKERS_S} s "
+            "(start some with `dask worker " + scheduler + "`)"
+        ) from None
+    return client
+
+
 def _frame_task(capture_root: Path, out: Path, frame: str, options: ReconOptions) -> FrameOutcome:
     """One frame, on whatever worker runs it; bad input skips the frame instead of failing."""
     try:
-        capture = _capture(capture_root)
+        capture = _capture(capture_root, _signature(capture_root))
         result = reconstruct_frame(capture, frame, options)
         write_frame(out, result, capture.camera_names)
     except (CaptureError, ReconError) as exc:
@@ -123,5 +163,15 @@ def _frame_task(capture_root: Path, out: Path, frame: str, options: ReconOptions
 
 
 @functools.lru_cache(maxsize=4)
-def _capture(root: Path) -> Capture:
+def _capture(root: Path, signature: tuple) -> Capture:
+    """The capture at ``root``, loaded once per worker process while ``signature`` holds."""
     return load_capture(root)
+
+
+def _signature(root: Path) -> tuple:
+    """Modification times of the capture's folders and calibration files: a long-lived worker
+    reloads a capture that was re-ingested or re-calibrated at the same path."""
+    names = ("calibration", "images", "masks", "intri.yml", "extri.yml", "skeleton.json")
+    return tuple(
+        (root / name).stat().st_mtime_ns if (root / name).exists() else 0 for name in names
+    )

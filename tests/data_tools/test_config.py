@@ -1,0 +1,111 @@
+"""TOML configuration: round trips, and one-line errors for every kind of bad value."""
+
+from dataclasses import replace
+
+import pytest
+
+from data_tools.commands.track import TrackSettings
+from data_tools.config import dumps, from_dict, read_toml, to_dict
+from data_tools.errors import CaptureError
+from data_tools.pipeline import RunConfig, RunOptions, check_paths, differences, read_config
+from data_tools.reconstruct import ReconOptions
+from recon.visual_hull import HullOptions
+from tracking.solver import ConvergenceCriteria
+from tracking.tracker import TrackOptions
+
+
+def _custom() -> RunConfig:
+    tracker = TrackOptions(
+        method="rho_p",
+        metric="point-to-point",
+        strides=(8, 2, 1),
+        criteria=ConvergenceCriteria(max_iteration=7, step=0.05),
+    )
+    return RunConfig(
+        run=RunOptions(frames="0:10:2", logs="my logs"),
+        recon=ReconOptions(hull=HullOptions(voxel=0.02, max_misses=1), refine=False),
+        track=TrackSettings(tracker=tracker, tau_c=0.015, fps=30.0),
+    )
+
+
+@pytest.mark.parametrize("config", [RunConfig(), _custom()], ids=["defaults", "custom"])
+def test_round_trip_through_toml_text(config, tmp_path):
+    path = tmp_path / "run.toml"
+    path.write_text(dumps(to_dict(config)))
+    assert from_dict(RunConfig, read_toml(path)) == config
+
+
+def test_missing_keys_keep_defaults_and_ints_become_floats(tmp_path):
+    path = tmp_path / "run.toml"
+    path.write_text(
+        "[recon.hull]\nvoxel = 1\n[track]\nfps = 50\n[track.tracker]\nstrides = [2, 1]\n"
+    )
+    config = from_dict(RunConfig, read_toml(path))
+    assert config.recon.hull.voxel == 1.0 and isinstance(config.recon.hull.voxel, float)
+    assert config.track.fps == 50.0 and config.track.tracker.strides == (2, 1)
+    assert config.recon.refinement == RunConfig().recon.refinement
+    assert config.track.tracker.method == "full"
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("[recon\n", "invalid TOML"),
+        ("[recon.hul]\nvoxel = 0.01\n", "recon: unknown key 'hul'"),
+        ("colour = true\n", "config: unknown key 'colour'"),
+        ("[recon]\nrefine = 1\n", "recon.refine: expected bool, got 1"),
+        ("[recon.hull]\nmax_misses = 0.5\n", "recon.hull.max_misses: expected int, got 0.5"),
+        ("[track]\nfps = true\n", "track.fps: expected float, got True"),
+        ("[track.tracker]\nmethod = 'magic'\n", "track.tracker: unknown method 'magic'"),
+        ("[track]\nfps = -1.0\n", "track: fps -1.0: must be positive"),
+        ("[recon.hull]\nvoxel = 'big'\n", "recon.hull.voxel 'big': expected auto or metres"),
+        ("recon = 3\n", "recon: expected a table"),
+        ("[track.tracker.contact]\nalpha = 1.0\ntau = 0.01\n", "rho_c is set by alpha_c and tau_c"),
+    ],
+)
+def test_bad_values_are_one_line_errors_naming_the_key(text, message, tmp_path):
+    path = tmp_path / "run.toml"
+    path.write_text(text)
+    with pytest.raises(CaptureError) as caught:
+        read_config(path, tmp_path / "capture", tmp_path / "out")
+    assert message in str(caught.value)
+    assert str(caught.value).startswith(str(path)) and "\n" not in str(caught.value)
+
+
+def test_missing_file_and_folder(tmp_path):
+    with pytest.raises(CaptureError, match="configuration file not found"):
+        read_toml(tmp_path / "nope.toml")
+    with pytest.raises(CaptureError, match="is a folder"):
+        read_toml(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "options, key",
+    [
+        (RunOptions(skeleton="../elsewhere/skeleton.json"), "run.skeleton"),
+        (RunOptions(skeleton="/etc/passwd"), "run.skeleton"),
+        (RunOptions(logs="../../logs"), "run.logs"),
+    ],
+)
+def test_paths_outside_capture_and_out_are_refused(options, key, tmp_path):
+    (tmp_path / "capture").mkdir()
+    with pytest.raises(CaptureError, match=f"{key} = .* leads outside"):
+        check_paths(RunConfig(run=options), tmp_path / "capture", tmp_path / "out")
+
+
+def test_paths_inside_either_directory_are_accepted(tmp_path):
+    capture, out = tmp_path / "capture", tmp_path / "out"
+    capture.mkdir()
+    inside = RunOptions(skeleton="skeletons/t0.json", logs=str(out / "logs" / "a"))
+    check_paths(RunConfig(run=inside), capture, out)
+    # The skeleton may also live in OUT: both directories are allowed for every path.
+    check_paths(RunConfig(run=RunOptions(skeleton=str(out / "s.json"))), capture, out)
+
+
+def test_differences_ignore_the_log_folder_only():
+    a = to_dict(RunConfig())
+    assert differences(a, to_dict(RunConfig(run=RunOptions(logs="other")))) == []
+    b = to_dict(replace(RunConfig(), recon=replace(ReconOptions(), refine=False)))
+    assert differences(a, b) == ["recon.refine"]
+    c = to_dict(RunConfig(track=TrackSettings(tau_c=0.02)))
+    assert differences(a, c) == ["track.tau_c"]

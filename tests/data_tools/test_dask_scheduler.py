@@ -1,0 +1,99 @@
+"""`mvcap run --scheduler` on a real `dask scheduler` and `dask worker` started on loopback."""
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from data_tools.cli import main
+
+DASK = Path(sys.executable).with_name("dask")
+RUN = ["--voxel", "0.05", "--quiet"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start(argv: list[str], log: Path) -> subprocess.Popen:
+    with open(log, "wb") as fh:
+        return subprocess.Popen(argv, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def wait_for_port(port: int, process: subprocess.Popen, log: Path, seconds: float = 60) -> None:
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        assert process.poll() is None, f"dask scheduler exited: {log.read_text()[-2000:]}"
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise AssertionError(f"dask scheduler did not listen on {port}: {log.read_text()[-2000:]}")
+
+
+@pytest.fixture
+def cluster(tmp_path):
+    """The address of a scheduler with one single-threaded worker; both killed afterwards."""
+    assert DASK.is_file(), f"{DASK} missing: install dask[distributed]"
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    processes = []
+    try:
+        scheduler_log = tmp_path / "scheduler.log"
+        scheduler = start(
+            [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+            scheduler_log,
+        )
+        processes.append(scheduler)
+        wait_for_port(port, scheduler, scheduler_log)
+        worker = [str(DASK), "worker", address, "--nthreads", "1", "--nworkers", "1"]
+        processes.append(start([*worker, "--no-dashboard"], tmp_path / "worker.log"))
+        yield address
+    finally:
+        for process in processes:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+
+
+def test_scheduler_gives_the_in_process_meshes(cluster, tmp_path):
+    capture = tmp_path / "cap"
+    argv = ["synth", "paper-cg", str(capture), "--frames", "6:9", "--cameras", "6"]
+    assert main([*argv, "--resolution", "128x96", "--quiet"]) == 0
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    assert main(["run", str(capture), str(local), "--workers", "1", *RUN]) == 0
+    assert main(["run", str(capture), str(remote), "--scheduler", cluster, *RUN]) == 0
+    names = sorted(p.name for p in (local / "meshes").iterdir())
+    assert names == sorted(p.name for p in (remote / "meshes").iterdir())
+    assert len([n for n in names if n.endswith(".ply")]) == 3
+    for name in names:
+        if name.endswith((".ply", ".vis.npz")):
+            assert (remote / "meshes" / name).read_bytes() == (local / "meshes" / name).read_bytes()
+    log = next((remote / "logs").glob("run-*.log")).read_text()
+    assert f"recon on the Dask scheduler {cluster}" in log
+
+
+def test_scheduler_without_workers_is_refused(tmp_path, capsys, monkeypatch):
+    port = free_port()
+    log = tmp_path / "scheduler.log"
+    argv = [str(DASK), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"]
+    scheduler = start(argv, log)
+    try:
+        wait_for_port(port, scheduler, log)
+        monkeypatch.setattr("data_tools.frames_runner.WAIT_FOR_WORKERS_S", 1)
+        capture = tmp_path / "cap"
+        synth = ["synth", "paper-cg", str(capture), "--frames", "0:1", "--cameras", "4"]
+        assert main([*synth, "--resolution", "64x48", "--quiet"]) == 0
+        out = tmp_path / "out"
+        assert main(["run", str(capture), str(out), "--scheduler", f"tcp://127.0.0.1:{port}"]) == 1
+        assert "no worker joined within 1 s" in capsys.readouterr().err
+        assert not out.exists()
+    finally:
+        os.killpg(scheduler.pid, signal.SIGKILL)
+        scheduler.wait()
