@@ -26,7 +26,7 @@ def skeleton_from_dict(data) -> Skeleton:
     if not isinstance(data, dict) or not isinstance(data.get("joints"), list):
         raise SkeletonError('expected an object with a "joints" list')
     units = data.get("units", "m")
-    if units not in _UNITS:
+    if not isinstance(units, str) or units not in _UNITS:
         raise SkeletonError(f'unknown "units" {units!r} (use m, cm or mm)')
     joints = data["joints"]
     names, parent_names, positions = [], [], []

@@ -70,7 +70,9 @@ class Camera:
             raise CalibrationError(
                 f"{where}: K must be upper triangular with positive focal lengths"
             )
-        if np.abs(R.T @ R - np.eye(3)).max() > _ORTHO_TOL or np.linalg.det(R) < 0:
+        with np.errstate(over="ignore", invalid="ignore"):  # huge entries: not orthonormal
+            orthonormal = np.abs(R.T @ R - np.eye(3)).max() <= _ORTHO_TOL
+        if not orthonormal or np.linalg.det(R) < 0:
             raise CalibrationError(
                 f"{where}: rotation is not orthonormal (R^T R != I or det(R) < 0)"
             )

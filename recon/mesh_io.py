@@ -120,7 +120,10 @@ def _parse(data: bytes) -> Mesh:
         if words[0] == "format":
             fmt = words[1]
         elif words[0] == "element":
-            elements.append((words[1], int(words[2]), []))
+            count = int(words[2])
+            if not 0 <= count <= len(data):  # every element takes at least a byte
+                raise ValueError(f"element {words[1]!r} has an impossible count {count}")
+            elements.append((words[1], count, []))
         elif words[0] == "property" and elements:
             elements[-1][2].append(words[1:])
         else:
@@ -175,8 +178,21 @@ def _read_ascii(tokens: list[str], elements) -> dict:
             block = np.array(tokens[pos : pos + width * count], dtype=np.float64)
             block = block.reshape(count, width)
             pos += width * count
-            tables[name] = {p[1]: block[:, i].astype(_PLY_TYPES[p[0]]) for i, p in enumerate(props)}
+            tables[name] = {p[1]: _typed(block[:, i], p) for i, p in enumerate(props)}
     return tables
+
+
+def _typed(values: np.ndarray, prop: list[str]) -> np.ndarray:
+    """ASCII ``values`` (float64) of property ``prop`` (``[type, name]``) in the declared type."""
+    dtype = np.dtype(_PLY_TYPES[prop[0]])
+    if dtype.kind in "iu":
+        info = np.iinfo(dtype)
+        if not (
+            np.all(values == np.round(values))
+            and np.all((values >= info.min) & (values <= info.max))
+        ):
+            raise ValueError(f"property {prop[1]!r} holds values that are not {prop[0]}")
+    return values.astype(dtype)
 
 
 def _to_mesh(tables: dict) -> Mesh:

@@ -53,7 +53,7 @@ def import_opencv(src: Path, out: Path, options: ImportOptions = ImportOptions()
     cameras = []
     for folder in folders:
         video = video_info(find_video(folder, options.video))
-        calib = src / options.calibration.format(cam=folder.name)
+        calib = calibration_path(src, options.calibration, folder.name)
         try:
             cameras.append(
                 read_opencv_xml(
@@ -70,6 +70,21 @@ def import_opencv(src: Path, out: Path, options: ImportOptions = ImportOptions()
             )
     write_colmap_text(cameras, out / "calibration")
     return [cam.name for cam in cameras]
+
+
+def calibration_path(src: Path, pattern: str, cam: str) -> Path:
+    """``src / pattern`` with ``{cam}`` replaced by the camera name; it must stay inside ``src``."""
+    try:
+        relative = pattern.format(cam=cam)
+    except (KeyError, IndexError, ValueError, AttributeError) as exc:
+        raise CaptureError(
+            f"--calibration {pattern!r}: not a path pattern ({type(exc).__name__}: {exc}); "
+            "{cam} is the only placeholder"
+        ) from None
+    path = src / relative
+    if not path.resolve().is_relative_to(src.resolve()):
+        raise CaptureError(f"--calibration {pattern!r}: the path must stay inside {src}")
+    return path
 
 
 def _place(source: Path, target: Path, link: bool) -> None:

@@ -6,7 +6,7 @@ principal point is shifted by half a pixel on the way in and out.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -50,23 +50,67 @@ def read_colmap(model_dir: Path) -> list[Camera]:
     model_dir = Path(model_dir)
     if not model_dir.is_dir():
         raise CalibrationError(f"{model_dir}: COLMAP model directory not found")
+    _check_binary_counts(model_dir)
     try:
         reconstruction = pycolmap.Reconstruction(str(model_dir))
+        images = [image for image in reconstruction.images.values() if image.has_pose]
+        cameras = [_camera_of_image(model_dir, reconstruction, image) for image in images]
+    except CalibrationError:
+        raise
     except Exception as exc:  # pycolmap raises plain ValueError/RuntimeError with C++ context
         raise CalibrationError(
             f"{model_dir}: not a readable COLMAP model ({exception_summary(exc)})"
         ) from None
-    cameras = [
-        _camera_of_image(model_dir, reconstruction, image)
-        for image in reconstruction.images.values()
-        if image.has_pose
-    ]
     if not cameras:
         raise CalibrationError(f"{model_dir}: the COLMAP model holds no posed images")
     names = [cam.name for cam in cameras]
     if len(set(names)) != len(names):
         raise CalibrationError(f"{model_dir}: several images share a camera name")
     return sorted(cameras, key=lambda cam: cam.name)
+
+
+def _check_binary_counts(model_dir: Path) -> None:
+    """Refuse a ``*.bin`` whose record counts the file cannot hold.
+
+    pycolmap loops over those counts without checking them against the file, so a corrupt one
+    hangs it. Checked: the leading count of every file (a record takes at least a byte) and the
+    per-record counts of ``images.bin`` (2D points) and ``points3D.bin`` (track).
+    """
+    for path in sorted(model_dir.glob("*.bin")):
+        data = path.read_bytes()
+        walk = _BINARY_RECORDS.get(path.name)
+        if len(data) < 8 or _u64(data, 0) > len(data) - 8 or (walk and not walk(data)):
+            raise CalibrationError(f"{path}: not a COLMAP binary file (corrupt record count)")
+
+
+def _u64(data: bytes, offset: int) -> int:
+    return int.from_bytes(data[offset : offset + 8], "little")
+
+
+def _records_fit(data: bytes, skip_head: Callable[[bytes, int], int], item: int) -> bool:
+    """Whether each record, ``skip_head(data, at)`` bytes then a uint64 count of ``item``-byte
+    entries, lies inside ``data``."""
+    at = 8
+    for _ in range(_u64(data, 0)):
+        at += skip_head(data, at)
+        if at + 8 > len(data):
+            return False
+        at += 8 + item * _u64(data, at)
+        if at > len(data):
+            return False
+    return True
+
+
+def _image_head(data: bytes, at: int) -> int:
+    """id, quaternion, translation, camera id (64 bytes), then the NUL-terminated name."""
+    end = data.find(b"\0", at + 64)
+    return (end + 1 - at) if end >= 0 else len(data)
+
+
+_BINARY_RECORDS = {
+    "images.bin": lambda data: _records_fit(data, _image_head, 24),  # x, y, point id
+    "points3D.bin": lambda data: _records_fit(data, lambda d, a: 43, 8),  # id, xyz, rgb, error
+}
 
 
 def write_colmap_text(cameras: Sequence[Camera], model_dir: Path) -> None:

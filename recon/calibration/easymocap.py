@@ -9,7 +9,13 @@ import cv2
 import numpy as np
 
 from recon.calibration.common import checked_camera
-from recon.calibration.filestorage import open_storage, read_int, read_matrix, read_names
+from recon.calibration.filestorage import (
+    open_storage,
+    read_int,
+    read_matrix,
+    read_names,
+    write_storage,
+)
 from recon.camera import Camera
 from recon.errors import CalibrationError
 
@@ -30,7 +36,7 @@ def read_easymocap(
         for name in names:
             K = read_matrix(fs, intri_path, f"K_{name}", (9,)).reshape(3, 3)
             dist = read_matrix(fs, intri_path, f"dist_{name}", (4, 5, 8), required=False)
-            wh = (read_int(fs, f"W_{name}"), read_int(fs, f"H_{name}"))
+            wh = (read_int(fs, intri_path, f"W_{name}"), read_int(fs, intri_path, f"H_{name}"))
             if None in wh:
                 if name not in sizes:
                     raise CalibrationError(
@@ -62,7 +68,7 @@ def read_easymocap(
 def write_easymocap(cameras: Sequence[Camera], intri_path: Path, extri_path: Path) -> None:
     """Write cameras as EasyMocap ``intri.yml`` / ``extri.yml`` (with ``W_``/``H_``)."""
     names = [cam.name for cam in cameras]
-    with open_storage(intri_path, cv2.FILE_STORAGE_WRITE) as fs:
+    with write_storage(intri_path) as fs:
         fs.write("names", names)
         for cam in cameras:
             fs.write(f"K_{cam.name}", cam.K)
@@ -71,7 +77,7 @@ def write_easymocap(cameras: Sequence[Camera], intri_path: Path, extri_path: Pat
             )
             fs.write(f"W_{cam.name}", cam.width)
             fs.write(f"H_{cam.name}", cam.height)
-    with open_storage(extri_path, cv2.FILE_STORAGE_WRITE) as fs:
+    with write_storage(extri_path) as fs:
         fs.write("names", names)
         for cam in cameras:
             fs.write(f"R_{cam.name}", cv2.Rodrigues(cam.R)[0])
