@@ -358,7 +358,8 @@ def summary(tracker: Tracker, frames: list[str], out: Path) -> str:
     results = tracker.results
     suspect = [f for f, r in zip(frames, results) if r.status == "suspect"]
     missing = [f"{f} ({r.reason})" for f, r in zip(frames, results) if r.status == "missing"]
-    carried = "; ".join(missing) + " (previous pose carried forward)" if missing else "none"
+    note = " (not fitted: pose interpolated or carried)"
+    carried = "; ".join(missing) + note if missing else "none"
     seconds = [r.seconds for r in results[1:] if r.status != "missing"] or [0.0]
     lines = [
         f"tracked      {len(frames)} frames ({frames[0]} .. {frames[-1]}), method "
