@@ -46,7 +46,7 @@ def perturbed(
     case: str, meshes: list[Mesh], truth: np.ndarray, args, rng: np.random.Generator
 ) -> tuple[list[Mesh | None], np.ndarray]:
     """The observations and the truth of one case; frame 0 (the model's) is left intact."""
-    at = args.at if args.at is not None else len(meshes) // 2
+    at = args.at
     first, rest = meshes[:1], meshes[1:]
     if case == "drop":
         return first + [dropped(m, args.drop, rng) for m in rest], truth
@@ -77,12 +77,14 @@ def main(argv: list[str]) -> None:
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     skeleton, truth, meshes, notes, _ = given_sequence(args.capture, args.meshes, False)
+    if args.at is None:
+        args.at = len(meshes) // 2
     options = TrackOptions(method=args.method)
     results = {}
     for case in args.cases.split(","):
         observed, true = perturbed(case, meshes, truth, args, np.random.default_rng(args.seed))
         results[case] = track_errors(skeleton, observed, true, options)
-    at = args.at if args.at is not None else len(meshes) // 2
+    at = args.at
     print(
         f"{args.meshes}, method {args.method}: mean joint error per frame (cm); drop "
         f"{args.drop:g}, noise {100 * args.noise:g} cm, jump {100 * args.jump:g} cm and "

@@ -7,7 +7,7 @@ The paper's four methods differ only in the weights of Eq. 4: ``icp`` (rho_c = r
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -170,11 +170,6 @@ class Tracker:
         self.results: list[FrameResult] = []
         # Called after each level's fit (e.g. to advance a progress bar by its iterations).
         self.on_fit: Callable[[FitResult], None] = lambda result: None
-
-    def track(self, observations: Iterable[Observation]) -> Iterator[FrameResult]:
-        """Track each frame in turn, yielding its result as soon as it is known."""
-        for observation in observations:
-            yield self.step(observation)
 
     def step(self, observation: Observation) -> FrameResult:
         """Fit the next frame (the model's frame first) and remember it.
