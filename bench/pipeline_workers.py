@@ -27,11 +27,12 @@ from dataclasses import replace
 from pathlib import Path
 
 from bench.common import save
-from data_tools.capture import load_capture
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import parse_resolution
 from data_tools.cli import main as mvcap
-from data_tools.frames_runner import local_cluster, reconstruct_frames
-from data_tools.reconstruct import ReconOptions
-from data_tools.selection import parse_resolution
+from data_tools.parallel.runner import local_cluster
+from data_tools.reconstruction.frames import reconstruct_frames
+from data_tools.reconstruction.options import ReconOptions
 
 TINY = {"cameras": 6, "resolution": (160, 120), "voxel": 0.03}
 

@@ -19,8 +19,8 @@ import cv2
 import numpy as np
 
 from bench.common import measured, save
-from data_tools.capture import load_capture
-from data_tools.middlebury import background_threshold, load_middlebury
+from data_tools.capture.load import load_capture
+from data_tools.ingest.middlebury import background_threshold, load_middlebury
 from data_tools.synth.paper_cg import make_paper_cg
 from recon.mesh_io import read_ply
 from recon.metrics import distance_to_mesh, reprojection_iou, sample_surface

@@ -38,9 +38,9 @@ import open3d as o3d
 from scipy.stats import rankdata
 
 from bench.common import measured, save
-from data_tools.capture import load_capture
-from data_tools.middlebury import load_middlebury
-from data_tools.selection import select
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import select
+from data_tools.ingest.middlebury import load_middlebury
 from data_tools.synth.cameras import look_at
 from data_tools.synth.paper_cg import make_paper_cg
 from data_tools.synth.render import BodyRenderer, Lighting

@@ -28,8 +28,8 @@ import numpy as np
 import open3d as o3d
 
 from bench.common import max_rss_mib, measured, save
-from data_tools.capture import load_capture
-from data_tools.selection import parse_resolution
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import parse_resolution
 from data_tools.synth.paper_cg import make_paper_cg
 from data_tools.synth.render import BodyRenderer, Lighting
 from recon.photo_consistency import ZnccOptions, prepare_views, views_zncc

@@ -25,14 +25,19 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import save
-from data_tools.capture import load_capture
-from data_tools.commands.synth import make_scene
-from data_tools.commands.track import mesh_frames, model_from_mesh, observation_from_mesh, read_mesh
-from data_tools.jsonio import read_json
-from data_tools.selection import parse_resolution
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import parse_resolution
+from data_tools.files.jsonio import read_json
+from data_tools.files.track import read_track
 from data_tools.synth.observe import Degradation, degrade
+from data_tools.synth.registry import make_scene
 from data_tools.synth.render import BodyRenderer, Lighting
-from data_tools.track_io import read_track
+from data_tools.track.observations import (
+    model_from_mesh,
+    observation_from_mesh,
+    read_mesh,
+    tracked_frames,
+)
 from recon.mesh import Mesh
 from recon.mesh_io import write_ply
 from recon.photo_consistency import mesh_photo_consistency
@@ -77,7 +82,7 @@ def given_sequence(
     ZNCC recomputed from the images if ``zncc``), the scene's notes and the frame ids."""
     capture = load_capture(capture_dir)
     frames = [
-        f for f in mesh_frames(meshes_dir, capture.frames) if (meshes_dir / f"{f}.ply").is_file()
+        f for f in tracked_frames(meshes_dir, capture.frames) if (meshes_dir / f"{f}.ply").is_file()
     ]
     meshes = [read_mesh(meshes_dir / f"{f}.ply") for f in frames]
     if zncc:

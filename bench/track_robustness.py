@@ -1,4 +1,4 @@
-"""``full`` under degraded observations (issue 7, docs/robustness.md).
+"""``full`` under degraded observations (docs/robustness.md).
 
 Given a capture with ground truth and its meshes (recon's), four perturbations of the
 observations, each tracked from the intact first frame: (a) ``drop``: a share of each frame's

@@ -21,9 +21,9 @@ import open3d as o3d
 
 from bench.common import save
 from bench.track_accuracy import given_sequence, synthetic_sequence
-from data_tools.commands.track import model_from_mesh, observation_from_mesh
-from data_tools.selection import parse_resolution
+from data_tools.capture.selection import parse_resolution
 from data_tools.synth.observe import Degradation
+from data_tools.track.observations import model_from_mesh, observation_from_mesh
 from tracking.tracker import Tracker, TrackOptions
 
 STAGES = ("normals", "search", "jacobian", "solve")

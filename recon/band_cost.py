@@ -1,4 +1,4 @@
-"""Photo-consistency costs of the voxels of a refinement band (issue 3, stage 2).
+"""Photo-consistency costs of the voxels of a refinement band.
 
 Each band voxel is seen by the cameras that see the nearest point of the visual hull (the hull
 occludes; the normal is the band's, from the hull's distance field), as in Vogiatzis, Torr and

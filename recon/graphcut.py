@@ -1,4 +1,4 @@
-"""Photo-consistency refinement of a visual hull by volumetric graph cuts (issue 3, stage 2).
+"""Photo-consistency refinement of a visual hull by volumetric graph cuts.
 
 Vogiatzis, Torr and Cipolla, "Multi-view stereo via volumetric graph-cuts" (CVPR 2005): the
 surface is the minimum of

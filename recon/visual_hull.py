@@ -1,4 +1,4 @@
-"""Visual hull: coarse-to-fine carving of silhouettes, then marching cubes (issue 3, stage 1).
+"""Visual hull: coarse-to-fine carving of silhouettes, then marching cubes.
 
 The hull is the zero level of the *hull field* ``phi(X)``, the (k+1)-th smallest silhouette field
 ``phi_c(X)`` (see :mod:`recon.silhouette`) over the cameras, k = ``max_misses``: a point is inside
@@ -59,6 +59,17 @@ class HullOptions:
     pixels_per_voxel: float = 3.0
     max_misses: int = 0
     min_views: int | None = None
+
+    def __post_init__(self):
+        voxel = self.voxel
+        if voxel != "auto" and (isinstance(voxel, (str, bool)) or not 0 < float(voxel) < math.inf):
+            raise ReconError(
+                f"voxel {voxel!r}: expected metres (a positive size, e.g. 0.01) or auto"
+            )
+        if not 0 < self.pixels_per_voxel < math.inf:
+            raise ReconError(f"pixels_per_voxel {self.pixels_per_voxel!r}: must be positive")
+        if self.max_misses < 0:
+            raise ReconError(f"max_misses {self.max_misses!r}: must be >= 0")
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,7 +148,7 @@ def _silhouettes(cameras: Sequence[Camera], masks: Sequence[np.ndarray]) -> list
 def _min_views(options: HullOptions, n_cameras: int) -> int:
     default = min(n_cameras, max(2, math.ceil(n_cameras / 2)))
     min_views = default if options.min_views is None else int(options.min_views)
-    if not 0 <= options.max_misses < min_views <= n_cameras:
+    if not options.max_misses < min_views <= n_cameras:
         raise ReconError(
             f"visual hull: need 0 <= max_misses < min_views <= {n_cameras} cameras, got "
             f"max_misses={options.max_misses}, min_views={min_views}"
@@ -147,13 +158,7 @@ def _min_views(options: HullOptions, n_cameras: int) -> int:
 
 def _voxel(options: HullOptions, cameras: Sequence[Camera], centre: np.ndarray) -> float:
     if options.voxel == "auto":
-        if not options.pixels_per_voxel > 0:
-            raise ReconError(f"pixels_per_voxel must be positive, got {options.pixels_per_voxel}")
         return auto_voxel_size(cameras, centre, options.pixels_per_voxel)
-    if isinstance(options.voxel, str) or not 0 < float(options.voxel) < math.inf:
-        raise ReconError(
-            f"voxel must be 'auto' or a positive size in metres, got {options.voxel!r}"
-        )
     return float(options.voxel)
 
 

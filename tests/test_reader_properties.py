@@ -20,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from data_tools.errors import CaptureError
-from data_tools.skeleton_io import read_skeleton, skeleton_from_dict
+from data_tools.files.skeleton import read_skeleton, skeleton_from_dict
 from recon.calibration import (
     read_colmap,
     read_easymocap,

@@ -5,11 +5,10 @@ from tracking.model import SkinBoneModel, build_model
 from tracking.observation import Observation
 from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
-from tracking.tracker import METHODS, FrameResult, Tracker, TrackOptions
+from tracking.tracker import METHODS, TrackedFrame, Tracker, TrackOptions
 
 __all__ = [
     "METHODS",
-    "FrameResult",
     "Observation",
     "Pose",
     "PoseSpace",
@@ -17,6 +16,7 @@ __all__ = [
     "SkeletonError",
     "SkinBoneModel",
     "TrackOptions",
+    "TrackedFrame",
     "Tracker",
     "TrackingError",
     "build_model",

@@ -6,10 +6,10 @@ from dataclasses import replace
 from itertools import pairwise
 
 from tracking.pose import PoseSpace
-from tracking.tracker import FrameResult
+from tracking.tracker import TrackedFrame
 
 
-def fill_gaps(space: PoseSpace, results: list[FrameResult]) -> list[FrameResult]:
+def fill_gaps(space: PoseSpace, results: list[TrackedFrame]) -> list[TrackedFrame]:
     """``results`` with each run of "missing" frames between two fitted frames given poses
     interpolated between those two (``start`` "interpolated"), evenly in frame index.
 

@@ -38,8 +38,9 @@ class ConvergenceCriteria:
     lm_iterations: int = 2
 
     def __post_init__(self):
-        if self.max_iteration < 1 or self.lm_iterations < 1:
-            raise TrackingError("max_iteration and lm_iterations must be at least 1")
+        for name in ("max_iteration", "lm_iterations"):
+            if getattr(self, name) < 1:
+                raise TrackingError(f"{name} {getattr(self, name)}: must be at least 1")
         if not (self.relative_energy >= 0 and self.step >= 0):
             raise TrackingError("the convergence tolerances must be >= 0")
 

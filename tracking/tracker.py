@@ -19,10 +19,10 @@ from tracking.observation import Observation, fitted_normals
 from tracking.pose import Pose, PoseSpace
 from tracking.solver import ConvergenceCriteria, FitResult, LMOptions, fit
 from tracking.terms.base import Term
-from tracking.terms.contact import ContactModel, ContactOptions
-from tracking.terms.data import METRICS, DataTerm
-from tracking.terms.reliability import ReliabilityOptions
+from tracking.terms.data import METRICS, DataTerm, DataWeights
 from tracking.timing import Timings
+from tracking.weights.contact import ContactOptions, ContactWeights
+from tracking.weights.reliability import ReliabilityOptions
 
 # method: (uses rho_c, uses rho_p)
 METHODS = {
@@ -101,7 +101,7 @@ class TrackOptions:
 
 
 @dataclass(frozen=True, eq=False)
-class FrameResult:
+class TrackedFrame:
     """One tracked frame.
 
     Attributes:
@@ -164,14 +164,16 @@ class Tracker:
         self.index = index
         self.contact_options = self.options.contact or ContactOptions.derived(model.edge)
         uses_contact, uses_reliability = METHODS[self.options.method]
-        self.contact = ContactModel(model, self.contact_options, index) if uses_contact else None
-        self.reliability = self.options.reliability if uses_reliability else None
+        self.weights = DataWeights(
+            ContactWeights(model, self.contact_options, index) if uses_contact else None,
+            self.options.reliability if uses_reliability else None,
+        )
         self.criteria = self.options.criteria or ConvergenceCriteria.for_metric(self.options.metric)
-        self.results: list[FrameResult] = []
+        self.results: list[TrackedFrame] = []
         # Called after each level's fit (e.g. to advance a progress bar by its iterations).
         self.on_fit: Callable[[FitResult], None] = lambda result: None
 
-    def step(self, observation: Observation) -> FrameResult:
+    def step(self, observation: Observation) -> TrackedFrame:
         """Fit the next frame (the model's frame first) and remember it.
 
         A frame started from the constant-velocity prediction that comes out suspect is fitted
@@ -194,7 +196,7 @@ class Tracker:
                 if tries[-1].status == "ok":
                     break
         best = min(tries, key=lambda a: (a.status != "ok", a.result.energy))
-        frame = FrameResult(
+        frame = TrackedFrame(
             pose=best.result.pose,
             joints=self.space.joints(best.result.pose),
             energy=best.result.energy,
@@ -217,7 +219,7 @@ class Tracker:
         normals = fitted_normals(observation.points, observation.normals, radius)
         return replace(observation, normals=normals)
 
-    def carry(self, reason: str) -> FrameResult:
+    def carry(self, reason: str) -> TrackedFrame:
         """A frame with no usable observation: the previous pose carried forward, "missing".
 
         The next frame then starts from that pose without the velocity prediction.
@@ -225,7 +227,7 @@ class Tracker:
         if not self.results:
             raise TrackingError(f"the model's own frame has no observation: {reason}")
         previous = self.results[-1]
-        frame = FrameResult(
+        frame = TrackedFrame(
             pose=previous.pose,
             joints=previous.joints,
             energy=float("nan"),
@@ -284,13 +286,12 @@ class Tracker:
             self.model,
             self.space,
             observation,
-            self.contact,
-            self.reliability,
+            self.weights,
             self.options.metric,
             stride,
-            observed,
-            self.index,
-            timings,
+            observed=observed,
+            index=self.index,
+            timings=timings,
         )
         return data, [data]
 

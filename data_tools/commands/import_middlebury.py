@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_tools.errors import CaptureError
-from data_tools.middlebury import import_middlebury
-from data_tools.outdir import fresh_output
 
 
 def add_parser(subparsers) -> None:
@@ -31,9 +29,12 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.files.atomic import replaced_folder
+    from data_tools.ingest.middlebury import import_middlebury
+
     if args.threshold is not None and not 0 <= args.threshold < 255:
         raise CaptureError(f"--threshold {args.threshold}: expected a grey level 0-255")
-    with fresh_output(args.out, args.force) as tmp:
+    with replaced_folder(args.out, args.force) as tmp:
         names = import_middlebury(args.ring, tmp, args.threshold)
     print(f"capture {args.out}: {len(names)} cameras ({names[0]} .. {names[-1]}), 1 frame")
     return 0

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from data_tools.ingest.import_opencv import ImportOptions, import_opencv
-from data_tools.outdir import fresh_output
+from data_tools.ingest.import_opencv import ImportOptions
 
 
 def add_parser(subparsers) -> None:
@@ -43,8 +42,11 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.files.atomic import replaced_folder
+    from data_tools.ingest.import_opencv import import_opencv
+
     options = ImportOptions(args.calibration, args.video, args.background, args.units, args.link)
-    with fresh_output(args.out, args.force) as tmp:
+    with replaced_folder(args.out, args.force) as tmp:
         names = import_opencv(args.src, tmp, options)
     print(
         f"capture {args.out}: {len(names)} cameras ({', '.join(names)}); "

@@ -4,9 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from data_tools.capture import load_capture
-from data_tools.summary import capture_summary
-
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
@@ -20,5 +17,8 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.capture.load import load_capture
+    from data_tools.capture.summary import capture_summary
+
     print(capture_summary(load_capture(args.capture)))
     return 0

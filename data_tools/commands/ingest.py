@@ -5,9 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_tools.errors import CaptureError
-from data_tools.ingest.layout import parse_offsets
 from data_tools.ingest.masks import MaskOptions
-from data_tools.ingest.run import IngestOptions, ingest
 
 
 def add_parser(subparsers) -> None:
@@ -49,6 +47,9 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.ingest.frames import IngestOptions, ingest
+    from data_tools.ingest.sources import parse_offsets
+
     if args.stride < 1 or args.start < 0:
         raise CaptureError("--stride must be >= 1 and --start >= 0")
     masks = MaskOptions(

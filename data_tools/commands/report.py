@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_tools.errors import CaptureError
-from data_tools.report.build import ReportOptions, write_report
+from data_tools.report.options import ReportOptions
 
 
 def add_parser(subparsers) -> None:
@@ -33,6 +33,8 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.report.build import write_report
+
     if not args.out.is_dir():
         raise CaptureError(f"{args.out}: output directory not found")
     if args.frames < 1:

@@ -5,8 +5,10 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from data_tools.commands import recon, track
-from data_tools.pipeline import Execution, RunConfig, check_paths, read_config, run_pipeline
+from data_tools.commands.flags import named_by_flags
+from data_tools.commands.recon_flags import add_recon_flags, recon_options
+from data_tools.commands.track_flags import add_track_flags, track_settings
+from data_tools.commands.workers import add_worker_flags, execution
 
 
 def add_parser(subparsers) -> None:
@@ -29,20 +31,9 @@ def add_parser(subparsers) -> None:
         help="every parameter, in the layout of OUT/config.toml; flags given here override it",
     )
     p.add_argument("--frames", help="Python slice over the capture's frames, e.g. 0:10 or ::2")
-    recon.add_options(p)
-    track.add_options(p)
-    p.add_argument(
-        "--workers",
-        type=int,
-        metavar="N",
-        help="local Dask worker processes for recon (default: one per core; 1: in this process)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="tcp://HOST:PORT",
-        help="reconstruct on an existing Dask cluster (its workers must read CAPTURE and OUT "
-        "at the same paths)",
-    )
+    add_recon_flags(p)
+    add_track_flags(p)
+    add_worker_flags(p, default="one per core")
     p.add_argument(
         "--force",
         action="store_true",
@@ -53,24 +44,26 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    how = Execution(args.workers, args.scheduler, args.force, args.quiet)
-    config = config_from_args(args)
-    print(run_pipeline(args.capture, args.out, config, how))
+    from data_tools.pipeline.run import run_pipeline
+
+    how = execution(args)
+    print(run_pipeline(args.capture, args.out, config_from_args(args), how))
     return 0
 
 
-def config_from_args(args) -> RunConfig:
+def config_from_args(args):
     """The --config file (or the defaults) with the flags given applied over it."""
-    if args.config is not None:
-        base = read_config(args.config, args.capture, args.out)
-    else:
-        base = RunConfig()
-    frames = base.run.frames if args.frames is None else args.frames
+    from data_tools.pipeline.config import RunConfig, check_paths, read_config
+
+    base = RunConfig() if args.config is None else read_config(args.config, args.capture, args.out)
+    with named_by_flags():
+        frames = base.run.frames if args.frames is None else args.frames
+        run = replace(base.run, frames=frames)
     config = replace(
         base,
-        run=replace(base.run, frames=frames),
-        recon=recon.options_from_args(args, base.recon),
-        track=track.settings_from_args(args, base.track),
+        run=run,
+        recon=recon_options(args, base.recon),
+        track=track_settings(args, base.track),
     )
     check_paths(config, args.capture, args.out)
     return config

@@ -39,8 +39,8 @@ class ImportOptions:
 def import_opencv(src: Path, out: Path, options: ImportOptions = ImportOptions()) -> list[str]:
     """Write ``out/calibration`` (COLMAP text, metres), ``out/videos``, ``out/background``.
 
-    ``out`` must be new or empty (see :func:`data_tools.outdir.fresh_output`). Returns the camera
-    names: the sub-folders of ``src`` holding a ``<video>.*`` file.
+    ``out`` must be new or empty (see :func:`data_tools.files.atomic.replaced_folder`).
+    Returns the camera names: the sub-folders of ``src`` holding a ``<video>.*`` file.
     """
     src, out = Path(src), Path(out)
     if options.units not in UNITS_PER_METRE:

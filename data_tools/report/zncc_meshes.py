@@ -14,7 +14,7 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 from matplotlib.patches import Patch
 
-from data_tools.evaluate import views_of
+from data_tools.evaluation.measures import views_of
 from data_tools.report.style import new_figure, save
 from recon.camera import Camera
 from recon.mesh import Mesh

@@ -26,6 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from data_tools.synth.body import CapsuleBody, Pose
 from data_tools.synth.cameras import ring_cameras
+from data_tools.synth.legs import plant_leg
 from data_tools.synth.measure import part_gap
 from data_tools.synth.scene import SynthScene
 from data_tools.synth.texture import random_texture
@@ -287,44 +288,5 @@ def _pose(body: CapsuleBody, arms: np.ndarray, t: int) -> Pose:
     rotations = np.einsum("ij,njk->nik", turn, arm_pose.rotations)
     root = skeleton.positions[0] + offset
     for side in "lr":
-        _plant_leg(skeleton, side, root, rotations)
+        plant_leg(skeleton, side, root, rotations, FRONT)
     return Pose(root, rotations)
-
-
-def _plant_leg(skeleton: Skeleton, side: str, root: np.ndarray, rotations: np.ndarray) -> None:
-    """Set the hip and knee rotations (in place) that put the ankle on its spot on the floor.
-
-    The spot is the reference ankle turned with the pelvis about the vertical through the
-    reference root: the feet pivot with the body, the sway and dip of the hips bend the knees
-    (a spot out of reach would leave the leg straight and the ankle short of it).
-    """
-    pelvis, hip, knee, ankle = (
-        skeleton.index(n) for n in ("pelvis", f"{side}_hip", f"{side}_knee", f"{side}_ankle")
-    )
-    rest = skeleton.positions
-    hip_at = root + rotations[pelvis] @ (rest[hip] - rest[pelvis])
-    l1, l2 = np.linalg.norm(rest[knee] - rest[hip]), np.linalg.norm(rest[ankle] - rest[knee])
-    spot = rest[pelvis] + rotations[pelvis] @ (rest[ankle] - rest[pelvis])
-    reach = spot - hip_at
-    d = min(np.linalg.norm(reach), l1 + l2)
-    down = reach / np.linalg.norm(reach)
-    forward = rotations[pelvis] @ FRONT
-    forward = forward - (forward @ down) * down
-    forward /= np.linalg.norm(forward)
-    cos_a = np.clip((l1 * l1 + d * d - l2 * l2) / (2 * l1 * d), -1.0, 1.0)
-    knee_at = hip_at + l1 * (cos_a * down + np.sqrt(1 - cos_a * cos_a) * forward)
-    ankle_at = hip_at + d * down
-    rotations[hip] = _aim(rest[knee] - rest[hip], knee_at - hip_at, rotations[pelvis])
-    rotations[knee] = _aim(rest[ankle] - rest[knee], ankle_at - knee_at, rotations[pelvis])
-    rotations[ankle] = rotations[knee]
-
-
-def _aim(rest: np.ndarray, target: np.ndarray, base: np.ndarray) -> np.ndarray:
-    """``base`` followed by the smallest rotation that takes ``base @ rest`` along ``target``."""
-    a = base @ rest
-    a, b = a / np.linalg.norm(a), target / np.linalg.norm(target)
-    axis = np.cross(a, b)
-    angle = np.arctan2(np.linalg.norm(axis), a @ b)
-    if angle < 1e-12:
-        return base
-    return Rotation.from_rotvec(angle * axis / np.linalg.norm(axis)).as_matrix() @ base

@@ -5,15 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from data_tools.jsonio import write_json
-from data_tools.skeleton_io import write_skeleton
+from data_tools.files.images import write_image
+from data_tools.files.jsonio import write_json
+from data_tools.files.skeleton import write_skeleton
+from data_tools.files.track import Track, write_track
 from data_tools.synth.body import CapsuleBody, Pose
 from data_tools.synth.measure import part_gap, phantom_volume
 from data_tools.synth.render import BodyRenderer, Lighting
-from data_tools.track_io import Track, write_track
 from recon.calibration import write_colmap_text
 from recon.camera import Camera
 from recon.mesh_io import write_ply
@@ -52,9 +52,26 @@ class SynthScene:
 
 @dataclass(frozen=True)
 class FrameStats:
+    """Ground truth of one rendered frame: the smallest gap between non-adjacent parts
+    (metres, negative where they overlap) and the phantom volume (litres)."""
+
     frame: str
     min_gap: float
     phantom_litres: float
+
+
+def stats_table(stats: list[FrameStats]) -> str:
+    """The per-frame gaps and phantom volumes as a table for the terminal."""
+    rows = [
+        "frame   min gap between non-adjacent parts   phantom volume (outside the body,"
+        " inside every silhouette)"
+    ]
+    rows += [
+        f"{s.frame}  {100 * s.min_gap:8.2f} cm{'  (contact)' if s.min_gap < 0.01 else '':11}"
+        f"          {s.phantom_litres:6.1f} L"
+        for s in stats
+    ]
+    return "\n".join(rows)
 
 
 def write_scene(
@@ -80,8 +97,8 @@ def write_scene(
     for frame, pose in zip(scene.frame_ids, scene.poses):
         views = renderer.render(pose, scene.cameras, lighting, rng)
         for cam, (rgb, mask) in zip(scene.cameras, views):
-            _write_png(out / "images" / cam.name / f"{frame}.png", rgb[:, :, ::-1])
-            _write_png(out / "masks" / cam.name / f"{frame}.png", mask.astype(np.uint8) * 255)
+            write_image(out / "images" / cam.name / f"{frame}.png", rgb)
+            write_image(out / "masks" / cam.name / f"{frame}.png", mask.astype(np.uint8) * 255)
         write_ply(
             out / "ground_truth" / "meshes" / f"{frame}.ply",
             scene.body.surface_mesh(pose, mesh_edge),
@@ -129,9 +146,3 @@ def _write_ground_truth(scene: SynthScene, out: Path, stats: list[FrameStats]) -
             ],
         },
     )
-
-
-def _write_png(path: Path, image: np.ndarray) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), image, [cv2.IMWRITE_PNG_COMPRESSION, 3]):
-        raise OSError(f"{path}: cannot write image")

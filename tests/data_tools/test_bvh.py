@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from data_tools.bvh import read_bvh, write_bvh
 from data_tools.errors import CaptureError
+from data_tools.files.bvh import read_bvh, write_bvh
 from data_tools.synth.humanoid import humanoid_skeleton
 from tracking.kinematics import local_rotations
 from tracking.pose import PoseSpace

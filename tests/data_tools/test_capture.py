@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from data_tools.capture import load_capture
+from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.errors import CaptureError
 from recon.calibration import write_easymocap

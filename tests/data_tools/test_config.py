@@ -4,11 +4,12 @@ from dataclasses import replace
 
 import pytest
 
-from data_tools.commands.track import TrackSettings
-from data_tools.config import dumps, from_dict, read_toml, to_dict
 from data_tools.errors import CaptureError
-from data_tools.pipeline import RunConfig, RunOptions, check_paths, differences, read_config
-from data_tools.reconstruct import ReconOptions
+from data_tools.files.toml import dumps, from_dict, read_toml, to_dict
+from data_tools.pipeline.config import RunConfig, RunOptions, check_paths, read_config
+from data_tools.pipeline.record import differences
+from data_tools.reconstruction.options import ReconOptions
+from data_tools.track.settings import TrackSettings
 from recon.visual_hull import HullOptions
 from tracking.solver import ConvergenceCriteria
 from tracking.tracker import TrackOptions
@@ -58,7 +59,7 @@ def test_missing_keys_keep_defaults_and_ints_become_floats(tmp_path):
         ("[track]\nfps = true\n", "track.fps: expected float, got True"),
         ("[track.tracker]\nmethod = 'magic'\n", "track.tracker: unknown method 'magic'"),
         ("[track]\nfps = -1.0\n", "track: fps -1.0: must be positive"),
-        ("[recon.hull]\nvoxel = 'big'\n", "recon.hull.voxel 'big': expected auto or metres"),
+        ("[recon.hull]\nvoxel = 'big'\n", "recon.hull: voxel 'big': expected metres"),
         ("recon = 3\n", "recon: expected a table"),
         ("[track.tracker.contact]\nalpha = 1.0\ntau = 0.01\n", "rho_c is set by alpha_c and tau_c"),
     ],

@@ -86,7 +86,7 @@ def test_scheduler_without_workers_is_refused(tmp_path, capsys, monkeypatch):
     scheduler = start(argv, log)
     try:
         wait_for_port(port, scheduler, log)
-        monkeypatch.setattr("data_tools.frames_runner.WAIT_FOR_WORKERS_S", 1)
+        monkeypatch.setattr("data_tools.parallel.runner.WAIT_FOR_WORKERS_S", 1)
         capture = tmp_path / "cap"
         synth = ["synth", "paper-cg", str(capture), "--frames", "0:1", "--cameras", "4"]
         assert main([*synth, "--resolution", "64x48", "--quiet"]) == 0

@@ -10,14 +10,14 @@ import pytest
 
 from data_tools.cli import main
 from data_tools.errors import CaptureError
-from data_tools.evaluate import (
+from data_tools.evaluation.measures import (
     SurfaceOptions,
     joint_errors,
     roc_auc,
     surface_scores,
     zncc_scores,
 )
-from data_tools.track_io import Track
+from data_tools.files.track import Track
 from recon.mesh import Mesh
 
 

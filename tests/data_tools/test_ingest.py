@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from data_tools.capture import load_capture
+from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.ingest.background import align_background, background_from_frames
 from data_tools.ingest.masks import foreground_mask

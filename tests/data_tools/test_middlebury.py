@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from data_tools.errors import CaptureError
-from data_tools.middlebury import load_middlebury
+from data_tools.ingest.middlebury import load_middlebury
 
 # Tight bounding boxes of the objects, from each ring's README.txt (metres).
 BOXES = {

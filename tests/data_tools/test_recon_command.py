@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from data_tools.cli import main
-from data_tools.jsonio import read_json
+from data_tools.files.jsonio import read_json
 from data_tools.synth.paper_cg import make_paper_cg
 from recon.mesh_io import read_ply
 

@@ -12,7 +12,8 @@ import open3d as o3d
 import pytest
 
 from data_tools.cli import main
-from data_tools.jsonio import read_json
+from data_tools.files.jsonio import read_json
+from data_tools.files.toml import read_toml
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply
 
@@ -137,6 +138,6 @@ def test_rerun_keeps_frames_and_other_options_need_force(capture, clean, tmp_pat
     assert _hashes(out / "meshes") == before
     assert main([*argv, "--voxel", "0.06", "--frames", "0", "--force", "--quiet"]) == 0
     record = read_json(out / "recon.json")
-    assert record["options"]["hull"]["voxel"] == 0.06
+    assert read_toml(out / "config.toml")["recon"]["hull"]["voxel"] == 0.06
     assert [f["frame"] for f in record["frames"]] == ["000000"]  # 000001 was made otherwise
     assert read_json(out / "meshes" / "000000.json")["voxel"] == pytest.approx(0.06)

@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import pytest
 
-from data_tools.capture import load_capture
+from data_tools.capture.load import load_capture
 from data_tools.cli import main
-from data_tools.middlebury import load_middlebury
+from data_tools.ingest.middlebury import load_middlebury
 from data_tools.report.camera_layout import ground_axes, scene_up
 from data_tools.report.zncc_meshes import RenderOptions, View, render
 from recon.camera import Camera

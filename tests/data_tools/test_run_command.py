@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 
 from data_tools.cli import main
-from data_tools.config import dumps, read_toml
-from data_tools.jsonio import read_json
+from data_tools.files.jsonio import read_json
+from data_tools.files.toml import dumps, read_toml
 
 # Six frames at 3 cm: about half a second each, long enough to kill a run between frames.
 RUN = ["--voxel", "0.03", "--quiet"]

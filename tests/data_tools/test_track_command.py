@@ -8,9 +8,9 @@ import shutil
 import numpy as np
 import pytest
 
-from data_tools.bvh import read_bvh
 from data_tools.cli import main
-from data_tools.track_io import read_track
+from data_tools.files.bvh import read_bvh
+from data_tools.files.track import read_track
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply, write_ply
 

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from data_tools.middlebury import load_middlebury
+from data_tools.ingest.middlebury import load_middlebury
 from data_tools.synth.cameras import look_at
 from recon.camera import as_distortion
 from recon.errors import ReconError
@@ -238,7 +238,7 @@ def test_bad_input_is_one_line_error(rig, sphere_masks):
         visual_hull(rig, [np.zeros_like(m) for m in sphere_masks])
     with pytest.raises(ReconError, match="max_misses < min_views"):
         visual_hull(rig, sphere_masks, HullOptions(max_misses=3, min_views=3))
-    with pytest.raises(ReconError, match="voxel must be"):
+    with pytest.raises(ReconError, match=r"voxel -1\.0: expected metres"):
         visual_hull(rig, sphere_masks, HullOptions(voxel=-1.0))
     shifted = [np.roll(m, 60, axis=1) if i % 2 else m for i, m in enumerate(sphere_masks)]
     with pytest.raises(ReconError, match="no common volume"):

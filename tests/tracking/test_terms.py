@@ -8,9 +8,9 @@ from scipy.spatial import cKDTree
 
 from tracking.errors import TrackingError
 from tracking.observation import Observation
-from tracking.terms.contact import ContactModel, ContactOptions
-from tracking.terms.data import METRICS, DataTerm
-from tracking.terms.reliability import ReliabilityOptions
+from tracking.terms.data import METRICS, DataTerm, DataWeights
+from tracking.weights.contact import ContactOptions, ContactWeights
+from tracking.weights.reliability import ReliabilityOptions
 
 
 def posed(rig, pose):
@@ -20,7 +20,7 @@ def posed(rig, pose):
 
 
 def rho_c(rig, pose):
-    contact = ContactModel(rig.model, ContactOptions.derived(rig.model.edge))
+    contact = ContactWeights(rig.model, ContactOptions.derived(rig.model.edge))
     x, n, R, t = posed(rig, pose)
     return contact.weights(x, n, rig.model.parts, R, t), x
 
@@ -47,7 +47,7 @@ def test_rho_c_is_near_1_for_parts_well_apart(apart):
 
 def test_rho_c_is_near_0_inside_another_part(apart):
     """Eq. 1's sign: a vertex whose nearest other-part vertex lies behind its own surface."""
-    contact = ContactModel(apart.model, ContactOptions.derived(apart.model.edge))
+    contact = ContactWeights(apart.model, ContactOptions.derived(apart.model.edge))
     x, n, R, t = posed(apart, apart.space.rest())
     # points 5 cm inside arm B (its vertices moved along the inward normals), taken as arm C's
     b = apart.model.parts == 1
@@ -70,8 +70,8 @@ def test_bad_parameters_are_refused():
 
 
 def full_term(rig, obs, metric):
-    contact = ContactModel(rig.model, ContactOptions.derived(rig.model.edge))
-    return DataTerm(rig.model, rig.space, obs, contact, ReliabilityOptions(), metric)
+    contact = ContactWeights(rig.model, ContactOptions.derived(rig.model.edge))
+    return DataTerm(rig.model, rig.space, obs, DataWeights(contact, ReliabilityOptions()), metric)
 
 
 def moved_observation(rig, seed=0):
@@ -136,9 +136,10 @@ def test_analytic_jacobian_matches_finite_differences(touching, metric):
 def test_rho_p_needs_zncc_and_point_to_plane_needs_normals(touching):
     bare = Observation(touching.model.vertices)
     with pytest.raises(TrackingError, match="zncc"):
-        DataTerm(touching.model, touching.space, bare, None, ReliabilityOptions(), "point-to-point")
+        weights = DataWeights(reliability=ReliabilityOptions())
+        DataTerm(touching.model, touching.space, bare, weights, "point-to-point")
     with pytest.raises(TrackingError, match="normals"):
-        DataTerm(touching.model, touching.space, bare, None, None, "point-to-plane")
+        DataTerm(touching.model, touching.space, bare, DataWeights(), "point-to-plane")
 
 
 def test_observations_are_validated():

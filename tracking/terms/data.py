@@ -1,4 +1,4 @@
-"""The bidirectional weighted data term (METHOD.md, Eq. 4), its residuals and Jacobian.
+"""The bidirectional weighted data term (docs/method.md, Eq. 4), its residuals and Jacobian.
 
     E(p) = sum_v rho_c(v)/R_c rho_p(u_v)/R_p ||v - u_v||^2
          + sum_u rho_c(v_u)/R_c rho_p(u)/R_p ||u - v_u||^2
@@ -28,9 +28,9 @@ from tracking.neighbours import KnnIndex, NeighbourIndex
 from tracking.observation import Observation
 from tracking.pose import Pose, PoseSpace, skew
 from tracking.terms.base import NormalEquations
-from tracking.terms.contact import ContactModel
-from tracking.terms.reliability import ReliabilityOptions
 from tracking.timing import Timings
+from tracking.weights.contact import ContactWeights
+from tracking.weights.reliability import ReliabilityOptions
 
 METRICS = ("point-to-plane", "point-to-point")
 
@@ -54,13 +54,26 @@ class Pairs:
     bounds: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class DataWeights:
+    """The weights of Eq. 4's pairs; each ``None`` is a weight of 1 (the paper's methods:
+    ``icp`` neither, ``rho_c`` and ``rho_p`` one, ``full`` both).
+
+    Attributes:
+        contact: rho_c of the model's vertices (Eqs. 1-2).
+        reliability: rho_p of the observed vertices from their ZNCC (Eq. 3).
+    """
+
+    contact: ContactWeights | None = None
+    reliability: ReliabilityOptions | None = None
+
+
 class DataTerm:
     """Eq. 4 between a skin-bone model and one observed frame.
 
     Args:
-        contact: rho_c of the model, or ``None`` for rho_c = 1 (methods ``icp``, ``rho_p``).
-        reliability: rho_p parameters, or ``None`` for rho_p = 1 (methods ``icp``, ``rho_c``).
-        metric: one of :data:`METRICS`.
+        weights: rho_c and rho_p, or neither (plain ICP).
+        metric: one of :data:`METRICS` (checked by ``TrackOptions``).
         stride: use every ``stride``-th model and observed vertex (a coarse level of a
             coarse-to-fine fit); ``u_v`` is still searched among all observed vertices.
         observed: an index over ``observation.points``, to share one between levels (built
@@ -74,22 +87,21 @@ class DataTerm:
         model: SkinBoneModel,
         space: PoseSpace,
         observation: Observation,
-        contact: ContactModel | None,
-        reliability: ReliabilityOptions | None,
+        weights: DataWeights = DataWeights(),
         metric: str = "point-to-plane",
         stride: int = 1,
+        *,
         observed: NeighbourIndex | None = None,
         index: Callable[[np.ndarray], NeighbourIndex] = KnnIndex,
         timings: Timings | None = None,
     ):
-        if metric not in METRICS:
-            raise TrackingError(f"unknown metric {metric!r} (use {' or '.join(METRICS)})")
         if metric == "point-to-plane" and observation.normals is None:
             raise TrackingError("point-to-plane needs normals on the observed mesh")
+        reliability = weights.reliability
         if reliability is not None and observation.zncc is None:
             raise TrackingError("rho_p needs a 'zncc' value per observed vertex (run recon)")
         self.model, self.space, self.observation = model, space, observation
-        self.contact, self.metric, self._index = contact, metric, index
+        self.contact, self.metric, self._index = weights.contact, metric, index
         self.timings = timings or Timings()
         if observed is None:
             with self.timings.measure("search"):

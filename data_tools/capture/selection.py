@@ -1,0 +1,46 @@
+"""Parsing of user selections: frame slices and image resolutions."""
+
+from __future__ import annotations
+
+from data_tools.errors import CaptureError
+
+
+def parse_slice(text: str, label: str = "--frames") -> slice:
+    """Python slice syntax over a list (``"A:B"``, ``"A:B:S"``, ``":5"``) or one index ``"N"``;
+    errors name the value as ``label`` (the flag or the configuration key it came from)."""
+    parts = text.split(":")
+    if len(parts) > 3:
+        raise CaptureError(f"{label} {text!r}: expected A:B or A:B:S")
+    try:
+        values = [int(p) if p.strip() else None for p in parts]
+    except ValueError:
+        raise CaptureError(f"{label} {text!r}: expected integers in A:B:S") from None
+    if len(values) == 1:
+        if values[0] is None:
+            raise CaptureError(f"{label}: empty selection")
+        index = values[0]
+        return slice(index, index + 1 if index != -1 else None)
+    if len(values) == 3 and values[2] == 0:
+        raise CaptureError(f"{label} {text!r}: step must not be zero")
+    return slice(*values)
+
+
+def select(items: list, selection: str | None, label: str = "--frames") -> list:
+    """The items picked by ``selection`` (see :func:`parse_slice`); all of them for ``None``."""
+    if selection is None:
+        return list(items)
+    picked = list(items)[parse_slice(selection, label)]
+    if not picked:
+        raise CaptureError(f"{label} {selection!r} selects nothing out of {len(items)} frames")
+    return picked
+
+
+def parse_resolution(text: str) -> tuple[int, int]:
+    """``"WxH"`` to ``(width, height)`` in pixels."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise CaptureError(f"--resolution {text!r}: expected WIDTHxHEIGHT, e.g. 1024x768") from None
+    if not (16 <= width <= 16384 and 16 <= height <= 16384):
+        raise CaptureError(f"--resolution {text!r}: width and height must be 16..16384 pixels")
+    return width, height

@@ -1,0 +1,81 @@
+"""The tracking flags of `mvcap track` and `mvcap run`."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from data_tools.commands.flags import given, named_by_flags
+from data_tools.track.settings import TrackSettings
+from tracking.solver import ConvergenceCriteria
+from tracking.terms.data import METRICS
+from tracking.tracker import METHODS, PREDICTIONS
+
+METHOD_HELP = "icp: all weights 1; rho_c: contact only; rho_p: reliability only; full: both"
+
+
+def add_track_flags(p) -> None:
+    """The tracking flags of `mvcap track` and `mvcap run`; each is ``None`` when not given,
+    so that :func:`track_settings` keeps the base value."""
+    defaults = TrackSettings()
+    tracker = defaults.tracker
+    p.add_argument(
+        "--method", choices=list(METHODS), help=f"{METHOD_HELP} (default {tracker.method})"
+    )
+    p.add_argument(
+        "--alpha-c", type=float, metavar="A", help="rho_c steepness, 1/m (default 4 / tau_c)"
+    )
+    p.add_argument(
+        "--tau-c",
+        type=float,
+        metavar="T",
+        help="rho_c midpoint, metres (default: the model mesh's median edge)",
+    )
+    p.add_argument(
+        "--alpha-p",
+        type=float,
+        metavar="A",
+        help=f"rho_p steepness per unit of ZNCC (default {tracker.reliability.alpha:g})",
+    )
+    p.add_argument(
+        "--tau-p",
+        type=float,
+        metavar="T",
+        help=f"rho_p midpoint, a ZNCC value (default {tracker.reliability.tau:g})",
+    )
+    p.add_argument(
+        "--metric",
+        choices=METRICS,
+        help=f"ICP residual (default {tracker.metric}; point-to-point is the paper's)",
+    )
+    p.add_argument(
+        "--predict",
+        choices=PREDICTIONS,
+        help="start each frame from a constant-velocity prediction or from the previous pose "
+        f"(default {tracker.prediction}; previous is the paper's)",
+    )
+    p.add_argument(
+        "--max-iterations",
+        type=int,
+        metavar="N",
+        help="most correspondence updates per frame and level (default 30 for point-to-plane, "
+        "100 for point-to-point)",
+    )
+    p.add_argument("--fps", type=float, help=f"frame rate in motion.bvh (default {defaults.fps:g})")
+
+
+def track_settings(args, base=None):
+    """``base`` (default: the defaults) with the flags of :func:`add_track_flags` applied."""
+    base = base or TrackSettings()
+    tracker = base.tracker
+    with named_by_flags():
+        reliability = replace(
+            tracker.reliability, **given({"alpha": args.alpha_p, "tau": args.tau_p})
+        )
+        chosen = {"method": args.method, "metric": args.metric, "prediction": args.predict}
+        tracker = replace(tracker, reliability=reliability, **given(chosen))
+        if args.max_iterations is not None:
+            criteria = tracker.criteria or ConvergenceCriteria.for_metric(tracker.metric)
+            criteria = replace(criteria, max_iteration=args.max_iterations)
+            tracker = replace(tracker, criteria=criteria)
+        own = {"alpha_c": args.alpha_c, "tau_c": args.tau_c, "fps": args.fps}
+        return replace(base, tracker=tracker, **given(own))

@@ -1,0 +1,214 @@
+"""BVH motion files (Biovision hierarchy): the tracked skeleton and its motion.
+
+Written as Blender's BVH importer reads them: a ``HIERARCHY`` with the root (``OFFSET 0 0 0``, 6
+channels: ``Xposition Yposition Zposition Zrotation Xrotation Yrotation``, the position absolute
+in world coordinates), every joint with children as ``JOINT`` (the offset from its parent in the
+reference pose, 3 channels ``Zrotation Xrotation Yrotation``), and a leaf joint (no bone below it,
+so no rotation) as its parent's ``End Site``. A leaf that has siblings cannot be told apart as an
+End Site, so it is written as a ``JOINT`` with zero rotation whose End Site lies a quarter of its
+bone further on. ``MOTION`` holds one line per frame.
+
+Units and conventions: metres, mvcap's world axes (right-handed, +Z up: in Blender's importer
+choose Forward ``Y``, Up ``Z``); angles in degrees; a joint's rotation is its rotation relative to
+its parent, as intrinsic Z-X-Y Euler angles (``R = Rz(z) Rx(x) Ry(y)``, the channel order).
+:func:`read_bvh` reads such files back (any channel order) and gives the joint positions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from data_tools.errors import CaptureError
+from data_tools.files.atomic import write_text
+from tracking.skeleton import Skeleton
+
+ROTATION_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
+POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
+_LEAF_TAIL = 0.25
+
+
+def write_bvh(
+    path: Path,
+    skeleton: Skeleton,
+    roots: np.ndarray,
+    local_rotations: np.ndarray,
+    frame_time: float,
+) -> None:
+    """Write a motion as BVH, through a temporary file and a rename.
+
+    Args:
+        skeleton: joint names, tree and reference positions (metres).
+        roots: ``(T, 3)`` root joint positions per frame, metres.
+        local_rotations: ``(T, J, 3, 3)`` each joint's rotation relative to its parent (the
+            root's relative to the world).
+        frame_time: seconds per frame.
+    """
+    roots = np.asarray(roots, dtype=np.float64).reshape(-1, 3)
+    local_rotations = np.asarray(local_rotations, dtype=np.float64)
+    channelled = _channelled_joints(skeleton)
+    lines = ["HIERARCHY", *_hierarchy(skeleton, channelled), "MOTION"]
+    lines += [f"Frames: {len(roots)}", f"Frame Time: {frame_time:.6f}"]
+    euler = Rotation.from_matrix(local_rotations[:, channelled].reshape(-1, 3, 3))
+    angles = euler.as_euler("ZXY", degrees=True).reshape(len(roots), -1)
+    for root, row in zip(roots, angles):
+        lines.append(" ".join(f"{v:.6f}" for v in np.concatenate([root, row])))
+    write_text(path, "\n".join(lines) + "\n", encoding="ascii")
+
+
+def _children(skeleton: Skeleton) -> list[list[int]]:
+    children = [[] for _ in skeleton.names]
+    for j, parent in enumerate(skeleton.parents):
+        if parent >= 0:
+            children[parent].append(j)
+    return children
+
+
+def _channelled_joints(skeleton: Skeleton) -> list[int]:
+    """Joints written as ROOT/JOINT (all but leaves that are their parent's only child), in the
+    depth-first order of the hierarchy, which is the order of their channels in MOTION."""
+    children = _children(skeleton)
+    order = []
+
+    def visit(j: int) -> None:
+        order.append(j)
+        for c in children[j]:
+            if children[c] or len(children[j]) > 1:
+                visit(c)
+
+    visit(0)
+    return order
+
+
+def _hierarchy(skeleton: Skeleton, channelled: list[int]) -> list[str]:
+    children = _children(skeleton)
+    rest = skeleton.positions
+    lines: list[str] = []
+
+    def offset(v) -> str:
+        return "OFFSET " + " ".join(f"{x:.6f}" for x in v)
+
+    def end_site(indent: str, v) -> None:
+        lines.extend([f"{indent}End Site", f"{indent}{{", f"{indent}  {offset(v)}", f"{indent}}}"])
+
+    def write(j: int, indent: str) -> None:
+        parent = skeleton.parents[j]
+        if parent < 0:
+            lines.extend([f"ROOT {skeleton.names[j]}", "{", f"  {offset([0, 0, 0])}"])
+            channels = [*POSITION_CHANNELS, *ROTATION_CHANNELS]
+        else:
+            lines.extend([f"{indent}JOINT {skeleton.names[j]}", f"{indent}{{"])
+            lines.append(f"{indent}  {offset(rest[j] - rest[parent])}")
+            channels = list(ROTATION_CHANNELS)
+        lines.append(f"{indent}  CHANNELS {len(channels)} {' '.join(channels)}")
+        for c in children[j]:
+            if c in channelled:
+                write(c, indent + "  ")
+            else:
+                end_site(indent + "  ", rest[c] - rest[j])
+        if not children[j]:
+            end_site(indent + "  ", _LEAF_TAIL * (rest[j] - rest[parent]))
+        lines.append(f"{indent}}}")
+
+    write(0, "")
+    return lines
+
+
+@dataclass(frozen=True)
+class BvhMotion:
+    """A BVH file read back.
+
+    Attributes:
+        names: node names, hierarchy order; an End Site is named ``"<parent> End Site"``.
+        parents: ``(N,)`` parent node index, -1 for the root.
+        frame_time: seconds per frame.
+        positions: ``(T, N, 3)`` world position of every node per frame (file units).
+    """
+
+    names: list[str]
+    parents: np.ndarray
+    frame_time: float
+    positions: np.ndarray
+
+
+def read_bvh(path: Path) -> BvhMotion:
+    """Read a BVH file and compute its node positions for every frame."""
+    path = Path(path)
+    try:
+        tokens = path.read_text(encoding="ascii").split()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CaptureError(f"{path}: cannot read ({exc})") from None
+    try:
+        return _parse(tokens)
+    except (ValueError, IndexError) as exc:
+        raise CaptureError(f"{path}: not a readable BVH file ({exc})") from None
+
+
+def _parse(tokens: list[str]) -> BvhMotion:
+    if tokens[0] != "HIERARCHY":
+        raise ValueError("no HIERARCHY")
+    names, parents, offsets, channels = [], [], [], []
+    stack, pos = [], 1
+    while tokens[pos] != "MOTION":
+        word = tokens[pos]
+        if word in ("ROOT", "JOINT") or (word == "End" and tokens[pos + 1] == "Site"):
+            end = word == "End"
+            names.append(f"{names[stack[-1]]} End Site" if end else tokens[pos + 1])
+            parents.append(stack[-1] if stack else -1)
+            channels.append([])
+            pos += 2
+        elif word == "{":
+            stack.append(len(names) - 1)
+            pos += 1
+        elif word == "}":
+            stack.pop()
+            pos += 1
+        elif word == "OFFSET":
+            offsets.append([float(v) for v in tokens[pos + 1 : pos + 4]])
+            pos += 4
+        elif word == "CHANNELS":
+            n = int(tokens[pos + 1])
+            channels[-1] = tokens[pos + 2 : pos + 2 + n]
+            pos += 2 + n
+        else:
+            raise ValueError(f"unexpected {word!r}")
+    if tokens[pos + 1] != "Frames:" or tokens[pos + 3 : pos + 5] != ["Frame", "Time:"]:
+        raise ValueError("MOTION needs 'Frames:' and 'Frame Time:'")
+    n_frames, frame_time = int(tokens[pos + 2]), float(tokens[pos + 5])
+    width = sum(len(c) for c in channels)
+    values = np.array(tokens[pos + 6 :], dtype=np.float64)
+    if values.size != n_frames * width:
+        raise ValueError(f"{values.size} motion values for {n_frames} frames of {width} channels")
+    positions = _forward(parents, np.array(offsets), channels, values.reshape(n_frames, width))
+    return BvhMotion(names, np.array(parents), frame_time, positions)
+
+
+def _forward(parents, offsets: np.ndarray, channels, values: np.ndarray) -> np.ndarray:
+    """``(T, N, 3)`` node positions: ``W_j = W_parent [R_j | offset_j + translation_j]``."""
+    n_frames = len(values)
+    rotation = np.tile(np.eye(3), (n_frames, len(parents), 1, 1))
+    position = np.zeros((n_frames, len(parents), 3))
+    column = 0
+    for j, (parent, names) in enumerate(zip(parents, channels)):
+        local_t = np.broadcast_to(offsets[j], (n_frames, 3)).copy()
+        local_R = np.tile(np.eye(3), (n_frames, 1, 1))
+        for name in names:
+            v = values[:, column]
+            column += 1
+            axis = "XYZ".index(name[0].upper())
+            if name[1:].lower() == "position":
+                local_t[:, axis] += v
+            else:
+                turn = Rotation.from_euler("XYZ"[axis], v[:, None], degrees=True)
+                local_R = local_R @ turn.as_matrix()
+        if parent < 0:
+            rotation[:, j], position[:, j] = local_R, local_t
+        else:
+            rotation[:, j] = rotation[:, parent] @ local_R
+            position[:, j] = position[:, parent] + np.einsum(
+                "tij,tj->ti", rotation[:, parent], local_t
+            )
+    return position

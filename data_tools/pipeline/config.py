@@ -1,0 +1,100 @@
+"""The configuration of a run: every parameter, as OUT/config.toml and ``--config`` hold it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from data_tools.capture.selection import parse_slice
+from data_tools.errors import CaptureError
+from data_tools.files import toml
+from data_tools.reconstruction.options import ReconOptions
+from data_tools.track.settings import TrackSettings
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """The ``[run]`` table.
+
+    Attributes:
+        frames: Python slice over the capture's frames (``None``: all); it must keep the first
+            frame, which skeleton.json describes and the tracker starts from.
+        skeleton: the skeleton file, relative to the capture (default ``skeleton.json``).
+        logs: the folder of the run logs, relative to OUT (default ``logs``).
+    """
+
+    frames: str | None = None
+    skeleton: str = "skeleton.json"
+    logs: str = "logs"
+
+    def __post_init__(self):
+        if self.frames is not None:
+            parse_slice(self.frames, "frames")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Every parameter of a run: ``[run]``, ``[recon]`` (:class:`ReconOptions`) and
+    ``[track]`` (:class:`TrackSettings`)."""
+
+    run: RunOptions = field(default_factory=RunOptions)
+    recon: ReconOptions = field(default_factory=ReconOptions)
+    track: TrackSettings = field(default_factory=TrackSettings)
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How a step is carried out; none of it changes the results.
+
+    Attributes:
+        workers: local recon processes (``None``: one per core, ``1``: in this process).
+        scheduler: address of an existing Dask scheduler, instead of local workers.
+        force: accept a configuration that differs from OUT's, redoing what it changes.
+        quiet: no progress bars.
+    """
+
+    workers: int | None = None
+    scheduler: str | None = None
+    force: bool = False
+    quiet: bool = False
+
+    def __post_init__(self):
+        if self.workers is not None and self.workers < 1:
+            raise CaptureError(f"--workers {self.workers}: must be at least 1")
+        if self.workers is not None and self.scheduler is not None:
+            raise CaptureError("give --workers or --scheduler, not both")
+
+    def describe(self) -> str:
+        if self.scheduler:
+            return f"recon on the Dask scheduler {self.scheduler}"
+        if self.workers == 1:
+            return "recon in this process"
+        return f"recon on a local Dask cluster of {self.workers or 'one worker per core'}"
+
+
+def read_config(path: Path, capture_root: Path, out: Path) -> RunConfig:
+    """The configuration in TOML file ``path``; its paths must stay in the capture or OUT."""
+    try:
+        config = toml.from_dict(RunConfig, toml.read_toml(path))
+        check_paths(config, capture_root, out)
+    except CaptureError as exc:
+        message = str(exc)
+        raise CaptureError(
+            message if message.startswith(str(path)) else f"{path}: {message}"
+        ) from None
+    return config
+
+
+def check_paths(config: RunConfig, capture_root: Path, out: Path) -> None:
+    """Refuse a path of ``config`` that leads outside both the capture and OUT."""
+    roots = [Path(capture_root).resolve(), Path(out).resolve()]
+    named = {
+        "run.skeleton": (config.run.skeleton, roots[0]),
+        "run.logs": (config.run.logs, roots[1]),
+    }
+    for key, (value, base) in named.items():
+        path = (base / value).resolve()
+        if not any(path == root or root in path.parents for root in roots):
+            raise CaptureError(
+                f"{key} = {value!r} leads outside the capture and the output directory"
+            )

@@ -1,0 +1,96 @@
+"""The reconstruction step: the capture's frames into OUT/meshes, and OUT/recon.json saying what
+became of each (``done``, ``kept`` complete from before, or ``skipped`` and why)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from data_tools.files.jsonio import read_json, write_json
+from data_tools.pipeline.config import Execution
+from data_tools.reconstruction.frames import FrameOutcome, reconstruct_frames
+from data_tools.reconstruction.options import ReconOptions
+
+FRAMES_RECORD = "recon.json"
+
+
+def reconstruct_step(
+    capture_root: Path,
+    out: Path,
+    frames: list[str],
+    options: ReconOptions,
+    how: Execution,
+    redo: bool = False,
+    on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+) -> list[FrameOutcome]:
+    """Reconstruct ``frames`` not complete in OUT yet (all of them with ``redo``) and record
+    each frame's outcome; OUT must be locked and its record checked by the caller."""
+    outcomes = reconstruct_frames(
+        capture_root,
+        out,
+        frames,
+        options,
+        workers=how.workers,
+        scheduler=how.scheduler,
+        force=redo,
+        on_outcome=on_outcome,
+    )
+    write_frames_record(out, outcomes)
+    return outcomes
+
+
+def write_frames_record(out: Path, outcomes: list[FrameOutcome]) -> dict:
+    """OUT/recon.json: each frame's status, the earlier entries of frames outside this step
+    kept, and why frames were skipped."""
+    entries = {e["frame"]: e for e in _earlier_entries(Path(out) / FRAMES_RECORD)}
+    for o in outcomes:
+        entries[o.frame] = {
+            "frame": o.frame,
+            "status": o.status,
+            "reason": o.reason,
+            "vertices": o.vertices,
+        }
+    frames = sorted(entries.values(), key=lambda entry: int(entry["frame"]))
+    record = {
+        "frames": frames,
+        "skipped": {e["frame"]: e["reason"] for e in frames if e["status"] == "skipped"},
+    }
+    write_json(Path(out) / FRAMES_RECORD, record)
+    return record
+
+
+def _earlier_entries(path: Path) -> list[dict]:
+    """The well-formed frame entries of an earlier recon.json (none when it is unreadable)."""
+    if not path.is_file():
+        return []
+    try:
+        record = read_json(path)
+    except ValueError:
+        return []
+    frames = record.get("frames") if isinstance(record, dict) else None
+    return [
+        e
+        for e in frames or []
+        if isinstance(e, dict) and str(e.get("frame", "")).isdigit() and "status" in e
+    ]
+
+
+def summary_line(outcomes: list[FrameOutcome], seconds: float) -> str:
+    """``recon  6 frames: 4 reconstructed, 2 kept ..., 0 skipped, 12.0 s, 20.0 frames/min``."""
+    done = [o for o in outcomes if o.status == "done"]
+    kept = [o for o in outcomes if o.status == "kept"]
+    skipped = [o for o in outcomes if o.status == "skipped"]
+    rate = f", {60 * len(done) / seconds:.1f} frames/min" if done else ""
+    return (
+        f"recon        {len(outcomes)} frames: {len(done)} reconstructed, {len(kept)} kept "
+        f"(complete before), {len(skipped)} skipped, {seconds:.1f} s{rate}"
+    )
+
+
+def describe(outcome: FrameOutcome) -> str:
+    """One frame's outcome for the log."""
+    if outcome.status == "done":
+        return f"done, {outcome.vertices} vertices, {outcome.seconds:.2f} s"
+    if outcome.status == "kept":
+        return "kept (complete before)"
+    return f"skipped: {outcome.reason}"

@@ -1,0 +1,97 @@
+"""Many frames of a capture reconstructed, in this process or on a Dask cluster.
+
+Frames are independent: each task loads the capture from a path every worker can read,
+reconstructs one frame and writes its files atomically (:mod:`.files`). Frames whose outputs
+are already complete are not submitted. A frame that fails on bad input (an empty mask, too
+few cameras) is reported and skipped; the others go on.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+from data_tools.capture.load import Capture, load_capture
+from data_tools.errors import CaptureError
+from data_tools.parallel.runner import run_frames
+from data_tools.reconstruction.files import frame_complete, write_frame
+from data_tools.reconstruction.frame import reconstruct_frame
+from data_tools.reconstruction.options import ReconOptions
+from recon.errors import ReconError
+
+
+@dataclass(frozen=True)
+class FrameOutcome:
+    """What happened to one frame: ``status`` is ``done``, ``kept`` (complete before) or
+    ``skipped`` (with the ``reason``)."""
+
+    frame: str
+    status: str
+    reason: str = ""
+    vertices: int = 0
+    seconds: float = 0.0
+
+
+def reconstruct_frames(
+    capture_root: Path,
+    out: Path,
+    frames: Iterable[str],
+    options: ReconOptions,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+) -> list[FrameOutcome]:
+    """Reconstruct ``frames`` into ``out/meshes``.
+
+    Args:
+        workers, scheduler: where the frames run (:func:`data_tools.parallel.runner.run_frames`).
+        force: redo frames that are already complete.
+        on_outcome: called as each frame finishes (for progress reporting).
+
+    Returns:
+        One outcome per frame, in the order of ``frames``.
+    """
+    capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
+    frames = list(frames)
+    kept = [f for f in frames if not force and frame_complete(out, f)]
+    todo = [f for f in frames if f not in kept]
+    outcomes = [FrameOutcome(f, "kept") for f in kept]
+    for outcome in outcomes:
+        on_outcome(outcome)
+    args = (capture_root, out, options)
+    for outcome in run_frames(_frame_task, todo, args, workers, scheduler, name="recon"):
+        outcomes.append(outcome)
+        on_outcome(outcome)
+    order = {f: i for i, f in enumerate(frames)}
+    return sorted(outcomes, key=lambda o: order[o.frame])
+
+
+def _frame_task(frame: str, capture_root: Path, out: Path, options: ReconOptions) -> FrameOutcome:
+    """One frame, on whatever worker runs it; bad input skips the frame instead of failing."""
+    try:
+        capture = _capture(capture_root, _signature(capture_root))
+        result = reconstruct_frame(capture, frame, options)
+        write_frame(out, result, capture.camera_names)
+    except (CaptureError, ReconError) as exc:
+        return FrameOutcome(frame, "skipped", str(exc))
+    return FrameOutcome(
+        frame, "done", vertices=result.mesh.n_vertices, seconds=sum(result.seconds.values())
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def _capture(root: Path, signature: tuple) -> Capture:
+    """The capture at ``root``, loaded once per worker process while ``signature`` holds."""
+    return load_capture(root)
+
+
+def _signature(root: Path) -> tuple:
+    """Modification times of the capture's folders and calibration files: a long-lived worker
+    reloads a capture that was re-ingested or re-calibrated at the same path."""
+    names = ("calibration", "images", "masks", "intri.yml", "extri.yml", "skeleton.json")
+    return tuple(
+        (root / name).stat().st_mtime_ns if (root / name).exists() else 0 for name in names
+    )

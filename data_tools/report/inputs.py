@@ -1,0 +1,135 @@
+"""What the report reads about one run (OUT/meshes, OUT/track.json, OUT/eval.json and its
+distances, the capture); each part may be missing, and the run says why."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from data_tools.capture.load import Capture, load_capture
+from data_tools.errors import CaptureError
+from data_tools.evaluation.evaluate import DISTANCES
+from data_tools.files.jsonio import read_json
+from data_tools.files.track import Track, read_track
+from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
+from recon.mesh import Mesh
+from recon.mesh_io import read_ply
+
+
+@dataclass
+class Run:
+    """Everything the report reads about one run; ``None`` or empty where a file is absent.
+
+    Attributes:
+        result: OUT/eval.json; ``capture``: the capture; ``frames``: the frames with a mesh;
+        recon: their ``<frame>.json`` records; tracks: OUT/track.json as ``"track"`` and the
+        methods eval.json lists; truth: the true joints; missing: what could not be had, why;
+        distance_file: OUT/eval_distances.npz's arrays by frame id.
+    """
+
+    out: Path
+    result: dict | None
+    capture: Capture | None
+    frames: list[str]
+    recon: dict[str, dict]
+    tracks: dict[str, Track]
+    truth: Track | None
+    missing: list[str]
+    distance_file: dict[str, np.ndarray] | None = None
+    meshes: dict[str, Mesh] = field(default_factory=dict)
+
+    def mesh(self, frame: str) -> Mesh:
+        if frame not in self.meshes:
+            self.meshes[frame] = read_ply(self.out / MESHES / f"{frame}.ply")
+        return self.meshes[frame]
+
+    def distances(self, frame: str) -> np.ndarray | None:
+        """``(N,) float32`` distance (metres) of the frame's vertices to the true surface, as
+        `mvcap eval` measured it; ``None`` where it did not (or for another mesh)."""
+        if self.distance_file is None or frame not in self.distance_file:
+            return None
+        values = self.distance_file[frame]
+        return values if values.shape == (self.mesh(frame).n_vertices,) else None
+
+    def errors(self, label: str | None) -> dict[str, float]:
+        """Frame to mean joint error (cm) of a track, from eval.json; empty without."""
+        track = self.result["tracks"].get(label, {}) if self.result and label else {}
+        errors = track.get("errors")
+        return dict(zip(errors["frames"], errors["mean_cm"])) if errors else {}
+
+    def method(self, label: str) -> str | None:
+        """The tracker method of a track: from eval.json, else the label of a method's own."""
+        if self.result and label in self.result["tracks"]:
+            return self.result["tracks"][label]["method"]
+        return label if label != "track" else None
+
+    @property
+    def main_track(self) -> str | None:
+        """The label of the track drawn and timed: OUT/track.json, else the full method."""
+        return next(
+            (k for k in ("track", "full") if k in self.tracks), next(iter(self.tracks), None)
+        )
+
+
+def load_run(out: Path, capture: Path | None) -> Run:
+    """Read what exists of a run; the capture from ``capture`` or the one eval.json names."""
+    out = Path(out)
+    missing = []
+    result = read_eval(out / "eval.json") if (out / "eval.json").is_file() else None
+    if result is None:
+        missing.append(
+            f"no {out / 'eval.json'}: scores against ground truth need "
+            f"`mvcap eval {out} --gt CAPTURE/ground_truth`"
+        )
+    capture = capture or (Path(result["capture"]) if result and result.get("capture") else None)
+    if capture is None:
+        missing.append("no capture (give --capture): no images, cameras or re-projection")
+    frames = mesh_frames(out / MESHES) if (out / MESHES).is_dir() else []
+    if not frames:
+        missing.append(f"no meshes in {out / MESHES}")
+    tracks = {}
+    paths = {"track": out / "track.json"}
+    if result:
+        paths.update({k: out / t["path"] for k, t in result["tracks"].items() if k != "track"})
+    for label, path in paths.items():
+        if path.is_file():
+            tracks[label] = read_track(path)
+    if not tracks:
+        missing.append(f"no {out / 'track.json'}: run `mvcap track CAPTURE {out}`")
+    truth_path = (
+        Path(result["ground_truth"]) / "joints.json" if result and result["ground_truth"] else None
+    )
+    truth = read_track(truth_path) if truth_path and truth_path.is_file() else None
+    return Run(
+        out,
+        result,
+        load_capture(capture) if capture else None,
+        frames,
+        read_frame_records(out / MESHES, frames),
+        tracks,
+        truth,
+        missing,
+        read_distances(out / DISTANCES),
+    )
+
+
+def read_eval(path: Path) -> dict:
+    """OUT/eval.json, checked for the keys the report reads."""
+    result = read_json(path)
+    keys = ("frames", "scene", "tracks", "reconstruction", "skipped", "options", "ground_truth")
+    if not isinstance(result, dict) or any(key not in result for key in keys):
+        raise CaptureError(f"{path}: not an eval.json of this mvcap (rerun `mvcap eval`)")
+    return result
+
+
+def read_distances(path: Path) -> dict[str, np.ndarray] | None:
+    """The arrays of OUT/eval_distances.npz by frame id; ``None`` without a readable file."""
+    if not path.is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {key: data[key] for key in data.files}
+    except (OSError, ValueError) as exc:
+        raise CaptureError(f"{path}: not a distances file of `mvcap eval` ({exc})") from None

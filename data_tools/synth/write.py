@@ -1,0 +1,42 @@
+"""`mvcap synth`: a named scene rendered into a new capture directory."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import select
+from data_tools.capture.summary import capture_summary
+from data_tools.errors import CaptureError
+from data_tools.files.atomic import replaced_folder
+from data_tools.synth.registry import make_scene
+from data_tools.synth.scene import stats_table, write_scene
+
+
+def synthesise(
+    name: str,
+    out: Path,
+    options: dict,
+    frames: str | None = None,
+    force: bool = False,
+    progress: Callable[[str, int, int], None] = lambda frame, done, total: None,
+) -> str:
+    """Render scene ``name`` built with ``options`` (``seed``, ``n_cameras``, ``resolution``)
+    into ``out``, which is replaced only once complete; ``frames``: a slice over the scene's
+    frames. Returns the capture's summary and its ground-truth statistics."""
+    if not 2 <= options["n_cameras"] <= 200:
+        raise CaptureError(f"--cameras {options['n_cameras']}: use 2 to 200 cameras")
+    scene = make_scene(name, **options)
+    picked = select(range(len(scene.frame_ids)), frames)
+    step = picked[1] - picked[0] if len(picked) > 1 else 1
+    scene = scene.select(slice(picked[0], picked[-1] + 1, step))
+    done = [0]
+
+    def rendered(frame: str) -> None:
+        done[0] += 1
+        progress(frame, done[0], len(scene.frame_ids))
+
+    with replaced_folder(out, force) as tmp:
+        stats = write_scene(scene, tmp, seed=options["seed"], progress=rendered)
+    return capture_summary(load_capture(out)) + "\n" + stats_table(stats)

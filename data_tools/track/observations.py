@@ -1,0 +1,89 @@
+"""What the tracker reads from meshes: the model from the first frame's, an observation from
+each later one, and which frames a folder of meshes covers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from data_tools.capture.load import Capture
+from data_tools.errors import CaptureError
+from recon.errors import ReconError
+from recon.mesh import Mesh
+from recon.mesh_io import read_ply
+from tracking.errors import TrackingError
+from tracking.model import SkinBoneModel, build_model
+from tracking.observation import Observation
+from tracking.skeleton import Skeleton
+from tracking.tracker import METHODS, TrackOptions
+
+
+def required_skeleton(capture: Capture) -> Skeleton:
+    """The capture's skeleton at its first frame, which the tracker cannot do without."""
+    if capture.skeleton is None:
+        raise CaptureError(
+            f"{capture.root / 'skeleton.json'}: file not found (the tracker needs the skeleton "
+            "at the first frame)"
+        )
+    return capture.skeleton
+
+
+def tracked_frames(folder: Path, capture_frames) -> list[str]:
+    """The capture's frames from the first to the last that has a mesh in ``folder``.
+
+    The first frame must have one; frames between without a usable mesh are tracked as
+    "missing" (the previous pose carried forward).
+    """
+    if not folder.is_dir():
+        raise CaptureError(
+            f"{folder}: no meshes folder (run `mvcap recon CAPTURE OUT` first, or give --meshes)"
+        )
+    present = [i for i, f in enumerate(capture_frames) if (folder / f"{f}.ply").is_file()]
+    if not present or present[0] != 0:
+        raise CaptureError(
+            f"{folder / (capture_frames[0] + '.ply')}: missing; the model is built from the "
+            "capture's first frame, the frame skeleton.json describes"
+        )
+    return list(capture_frames[: present[-1] + 1])
+
+
+def read_mesh(path: Path) -> Mesh:
+    """A mesh with vertex normals (computed from its faces when the file has none)."""
+    mesh = read_ply(path)
+    if mesh.n_vertices == 0:
+        raise CaptureError(f"{path}: the mesh is empty")
+    return mesh if mesh.normals is not None else mesh.with_vertex_normals()
+
+
+def model_from_mesh(skeleton: Skeleton, mesh: Mesh) -> SkinBoneModel:
+    """The skin-bone model of ``skeleton`` over the first frame's ``mesh``."""
+    try:
+        return build_model(skeleton, mesh.vertices, mesh.normals, mesh.faces)
+    except TrackingError as exc:
+        raise TrackingError(f"model from the first frame's mesh: {exc}") from None
+
+
+def load_observation(path: Path, options: TrackOptions) -> tuple[Observation | None, str]:
+    """The frame's observation, or ``None`` and why it cannot be used (no file, empty,
+    unreadable). A mesh without ``zncc`` for a method that needs it stays an error: it is the
+    wrong kind of input for the whole run, not one bad frame."""
+    if not path.is_file():
+        return None, "no mesh"
+    try:
+        mesh = read_mesh(path)
+    except (CaptureError, ReconError) as exc:
+        return None, str(exc).removeprefix(f"{path}: ")
+    return observation_from_mesh(mesh, path, options), ""
+
+
+def observation_from_mesh(mesh: Mesh, path: Path, options: TrackOptions) -> Observation:
+    """The tracker's view of one mesh; ``zncc`` is required when the method uses rho_p."""
+    zncc = mesh.attributes.get("zncc")
+    if zncc is None and METHODS[options.method][1]:
+        raise CaptureError(
+            f"{path}: no 'zncc' vertex property, which --method {options.method} needs "
+            "(meshes from `mvcap recon` have it; or use --method icp or rho_c)"
+        )
+    try:
+        return Observation(mesh.vertices, mesh.normals, zncc)
+    except TrackingError as exc:
+        raise CaptureError(f"{path}: {exc}") from None

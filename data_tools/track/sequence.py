@@ -1,0 +1,40 @@
+"""The tracking step over a sequence of meshes: the model from the first, then each frame in
+turn (weighted bidirectional ICP, Levenberg-Marquardt; see docs/tracking.md)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from data_tools.track.observations import load_observation, model_from_mesh, read_mesh
+from data_tools.track.settings import TrackSettings
+from tracking.skeleton import Skeleton
+from tracking.solver import FitResult
+from tracking.tracker import TrackedFrame, Tracker
+
+
+def track_sequence(
+    skeleton: Skeleton,
+    folder: Path,
+    frames: list[str],
+    settings: TrackSettings,
+    on_frame: Callable[[str, TrackedFrame], None] = lambda frame, fit: None,
+    on_fit: Callable[[FitResult], None] = lambda result: None,
+) -> Tracker:
+    """Track ``folder/<frame>.ply`` for each of ``frames``, the model built from the first.
+
+    Args:
+        skeleton: the skeleton at the first frame.
+        on_frame: called after each frame (progress); ``on_fit``: after each solver level.
+
+    Returns:
+        The tracker, holding the model and one result per frame.
+    """
+    model = model_from_mesh(skeleton, read_mesh(folder / f"{frames[0]}.ply"))
+    tracker = Tracker(model, settings.options_for(model))
+    tracker.on_fit = on_fit
+    for frame in frames:
+        observation, reason = load_observation(folder / f"{frame}.ply", tracker.options)
+        fitted = tracker.step(observation) if observation else tracker.carry(reason)
+        on_frame(frame, fitted)
+    return tracker

@@ -1,0 +1,37 @@
+"""What the tracking step prints: one line per frame and a summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from tracking.tracker import TrackedFrame, Tracker
+
+
+def progress_line(frame: str, result: TrackedFrame) -> str:
+    if result.status == "missing":
+        return f"tracked frame {frame}: missing ({result.reason}), previous pose carried forward"
+    return (
+        f"tracked frame {frame}: rms {1000 * result.rms:.1f} mm, {result.iterations} iterations, "
+        f"{result.seconds:.2f} s, {result.status}"
+    )
+
+
+def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
+    results = tracker.results
+    suspect = [f for f, r in zip(frames, results) if r.status == "suspect"]
+    missing = [f"{f} ({r.reason})" for f, r in zip(frames, results) if r.status == "missing"]
+    note = " (not fitted: pose interpolated or carried)"
+    carried = "; ".join(missing) + note if missing else "none"
+    seconds = [r.seconds for r in results[1:] if r.status != "missing"] or [0.0]
+    lines = [
+        f"tracked      {len(frames)} frames ({frames[0]} .. {frames[-1]}), method "
+        f"{tracker.options.method}, model {len(tracker.model.vertices)} vertices "
+        f"(edge {100 * tracker.model.edge:.1f} cm)",
+        f"time         median {np.median(seconds):.2f} s per frame",
+        f"suspect      {', '.join(suspect) if suspect else 'none'}",
+        f"missing      {carried}",
+        f"written      {out / 'track.json'}, {out / 'motion.bvh'}, {out / 'model'}/",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,90 @@
+"""The layout's rules, read off the source: no import runs back up the layers, the libraries stay
+apart, commands only bind flags, modules stay small."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+# data_tools' rooms, bottom up: a module may import its own room and the rooms of lower rank;
+# rooms of the same rank (the stages) do not import one another.
+RANK = {
+    "errors": 0,
+    "files": 1,
+    "parallel": 1,
+    "capture": 2,
+    "ingest": 3,
+    "synth": 3,
+    "reconstruction": 3,
+    "track": 3,
+    "pipeline": 4,
+    "evaluation": 5,
+    "report": 6,
+    "commands": 7,
+    "cli": 8,
+}
+
+
+def modules(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+def imported(path: Path) -> set[str]:
+    """Dotted names of the modules ``path`` imports, anywhere in it (also inside functions)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def room(dotted: str) -> str | None:
+    """The room of ``data_tools.<room>...``; ``None`` for the package itself or anything else."""
+    parts = dotted.split(".")
+    return parts[1] if parts[0] == "data_tools" and len(parts) > 1 else None
+
+
+def test_every_room_has_a_rank():
+    rooms = {p.stem if p.is_file() else p.name for p in (ROOT / "data_tools").iterdir()}
+    rooms -= {"__init__", "__pycache__"}
+    assert rooms == set(RANK)
+
+
+@pytest.mark.parametrize("path", modules("data_tools"), ids=lambda p: str(p.relative_to(ROOT)))
+def test_no_import_runs_up_the_layers(path):
+    own = room(".".join(path.relative_to(ROOT).with_suffix("").parts))
+    for name in imported(path):
+        other = room(name)
+        if other is None or other == own or other not in RANK:
+            continue
+        assert RANK[other] < RANK[own], f"{path.name} ({own}) imports {name} ({other})"
+
+
+@pytest.mark.parametrize(
+    "package, forbidden",
+    [("recon", ("tracking", "data_tools")), ("tracking", ("recon", "data_tools"))],
+)
+def test_libraries_do_not_import_each_other_or_data_tools(package, forbidden):
+    for path in modules(package):
+        for name in imported(path):
+            assert name.split(".")[0] not in forbidden, f"{path} imports {name}"
+
+
+def test_commands_are_short_and_modules_small():
+    for path in modules("data_tools/commands"):
+        assert len(path.read_text().splitlines()) < 100, path
+    for path in modules("data_tools"):
+        assert len(path.read_text().splitlines()) < 300, path
+
+
+def test_the_checker_sees_a_violation(tmp_path):
+    """The walk finds imports inside functions, so a lazy import cannot hide a wrong one."""
+    path = tmp_path / "probe.py"
+    path.write_text("def f():\n    from data_tools.report.build import write_report\n")
+    assert room(max(imported(path), key=len)) == "report"
