@@ -11,7 +11,8 @@ bone further on. ``MOTION`` holds one line per frame.
 Units and conventions: metres, mvcap's world axes (right-handed, +Z up: in Blender's importer
 choose Forward ``Y``, Up ``Z``); angles in degrees; a joint's rotation is its rotation relative to
 its parent, as intrinsic Z-X-Y Euler angles (``R = Rz(z) Rx(x) Ry(y)``, the channel order).
-:func:`read_bvh` reads such files back (any channel order) and gives the joint positions.
+:func:`read_bvh` reads such files back (any channel order, translations on any joint) and gives
+every node's world rotation and position per frame.
 """
 
 from __future__ import annotations
@@ -129,16 +130,22 @@ class BvhMotion:
         parents: ``(N,)`` parent node index, -1 for the root.
         frame_time: seconds per frame.
         positions: ``(T, N, 3)`` world position of every node per frame (file units).
+        offsets: ``(N, 3)`` each node's OFFSET from its parent, in the parent's frame (file
+            units; the root's from the origin).
+        rotations: ``(T, N, 3, 3)`` world rotation of every node per frame (an End Site has its
+            parent's): a node's offset and translation turn with its parent's rotation.
     """
 
     names: list[str]
     parents: np.ndarray
     frame_time: float
     positions: np.ndarray
+    offsets: np.ndarray
+    rotations: np.ndarray
 
 
 def read_bvh(path: Path) -> BvhMotion:
-    """Read a BVH file and compute its node positions for every frame."""
+    """Read a BVH file and compute its node rotations and positions for every frame."""
     path = Path(path)
     try:
         tokens = path.read_text(encoding="ascii").split()
@@ -185,12 +192,16 @@ def _parse(tokens: list[str]) -> BvhMotion:
     values = np.array(tokens[pos + 6 :], dtype=np.float64)
     if values.size != n_frames * width:
         raise ValueError(f"{values.size} motion values for {n_frames} frames of {width} channels")
-    positions = _forward(parents, np.array(offsets), channels, values.reshape(n_frames, width))
-    return BvhMotion(names, np.array(parents), frame_time, positions)
+    offsets = np.array(offsets, dtype=np.float64).reshape(-1, 3)
+    rotations, positions = _forward(parents, offsets, channels, values.reshape(n_frames, width))
+    return BvhMotion(names, np.array(parents), frame_time, positions, offsets, rotations)
 
 
-def _forward(parents, offsets: np.ndarray, channels, values: np.ndarray) -> np.ndarray:
-    """``(T, N, 3)`` node positions: ``W_j = W_parent [R_j | offset_j + translation_j]``."""
+def _forward(
+    parents, offsets: np.ndarray, channels, values: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations ``(T, N, 3, 3)`` and positions ``(T, N, 3)`` of the nodes:
+    ``W_j = W_parent [R_j | offset_j + translation_j]``."""
     n_frames = len(values)
     rotation = np.tile(np.eye(3), (n_frames, len(parents), 1, 1))
     position = np.zeros((n_frames, len(parents), 3))
@@ -214,4 +225,4 @@ def _forward(parents, offsets: np.ndarray, channels, values: np.ndarray) -> np.n
             position[:, j] = position[:, parent] + np.einsum(
                 "tij,tj->ti", rotation[:, parent], local_t
             )
-    return position
+    return rotation, position
