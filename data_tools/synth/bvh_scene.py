@@ -5,8 +5,9 @@ skeleton's reference is a T-pose built from the clip, each frame's pose keeps th
 rotations (limb twists included) and its root. The capsules are the humanoid's, scaled to the
 clip's stature, except the torso: two capsules, the lower (pelvis to chest, the chest joint low
 on the spine) and the upper (chest to the base of the neck), so the shoulders have a body between
-them. Frame ids are the clip's frame numbers, so a capture says which clip frame each image shows.
-The ground truth is the capsule body's own kinematics, exact whatever the mapping leaves out.
+them, and slightly thicker clavicles to fill the shoulders. Frame ids are the clip's frame
+numbers, so a capture says which clip frame each image shows. The ground truth is the capsule
+body's own kinematics, exact whatever the mapping leaves out.
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ from tracking.skeleton import Skeleton
 CONTACT_GAP = 0.01  # metres: non-adjacent parts closer than this touch
 IMAGE_MARGIN = 0.05  # share of the image's width and height kept clear on each side
 ELEVATIONS_DEG = (-3, 6, 15)  # the humanoid's
-# Capsule radius of each bone (named after its child joint) for the humanoid's stature, metres.
+# Capsule radius of each bone (named after its child joint) for the humanoid's stature, metres:
+# the humanoid's but for the upper torso ("neck") and the clavicles ("*_shoulder").
 _RADII = {
     "chest": 0.13,
     "neck": 0.11,
