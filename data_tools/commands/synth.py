@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
@@ -9,24 +10,28 @@ from data_tools.synth.registry import SCENES
 
 
 def add_parser(subparsers) -> None:
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--seed", type=int, default=0, help="random seed (textures, cameras)")
+    common.add_argument("--frames", help="Python slice over the scene's frames, e.g. 6:11")
+    common.add_argument("--cameras", type=int, default=15, help="number of cameras (default 15)")
+    common.add_argument("--resolution", default="1024x768", help="image size WxH (default XGA)")
+    common.add_argument("--force", action="store_true", help="replace OUT if it is not empty")
+    common.add_argument("--quiet", action="store_true", help="print only the summary")
     p = subparsers.add_parser(
         "synth",
         help="render a synthetic capture with ground truth",
         description="Render a synthetic capture (images, exact masks, COLMAP calibration, "
         "skeleton.json, ground_truth/) headless with Open3D ray casting.",
     )
-    p.add_argument(
-        "scene",
-        choices=list(SCENES),
-        help="; ".join(f"{name}: {what}" for name, what in SCENES.items()),
-    )
-    p.add_argument("out", type=Path, help="capture directory to create")
-    p.add_argument("--seed", type=int, default=0, help="random seed (textures, cameras, noise)")
-    p.add_argument("--frames", help="Python slice over the scene's frames, e.g. 6:11 (default all)")
-    p.add_argument("--cameras", type=int, default=15, help="number of cameras (default 15)")
-    p.add_argument("--resolution", default="1024x768", help="image size WxH (default 1024x768)")
-    p.add_argument("--force", action="store_true", help="replace OUT if it is not empty")
-    p.add_argument("--quiet", action="store_true", help="print only the summary")
+    scenes = p.add_subparsers(dest="scene", required=True, metavar="SCENE")
+    for name, what in SCENES.items():
+        scene = scenes.add_parser(name, parents=[common], help=what, description=what)
+        if name == "bvh":
+            scene.add_argument("clip", type=Path, help="BVH file (e.g. a CMU clip)")
+            scene.add_argument("--start", type=int, default=1, help="first clip frame (1)")
+            scene.add_argument("--stop", type=int, help="clip frame to stop before (the end)")
+            scene.add_argument("--step", type=int, default=3, help="every Nth clip frame (3)")
+        scene.add_argument("out", type=Path, help="capture directory to create")
     p.set_defaults(run=run)
 
 
@@ -38,7 +43,9 @@ def run(args) -> int:
         if not args.quiet:
             print(f"rendered frame {frame} ({done}/{total})", file=sys.stderr)
 
-    resolution = parse_resolution(args.resolution)
-    options = dict(seed=args.seed, n_cameras=args.cameras, resolution=resolution)
+    options = dict(seed=args.seed, n_cameras=args.cameras)
+    options["resolution"] = parse_resolution(args.resolution)
+    if args.scene == "bvh":
+        options |= dict(clip=args.clip, start=args.start, stop=args.stop, step=args.step)
     print(synthesise(args.scene, args.out, options, args.frames, args.force, progress))
     return 0

@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from data_tools.bvh import BvhMotion, read_bvh
 from data_tools.errors import CaptureError
+from data_tools.files.bvh import BvhMotion, read_bvh
 from data_tools.synth.body import Pose
 from tracking.skeleton import Skeleton
 

@@ -1,6 +1,7 @@
 """Ground-truth surfaces made to look like reconstructions, to test a tracker on known defects.
 
-A visual-hull-based reconstruction differs from the true surface in the ways docs/method.md describes:
+A visual-hull-based reconstruction differs from the true surface in the ways docs/method.md
+describes:
 
 - **phantom volume**: space outside the body that lies inside every silhouette stays filled.
   Its outer boundary becomes surface that no camera pair sees (ZNCC -1), and the true surface

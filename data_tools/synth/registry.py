@@ -13,11 +13,13 @@ if TYPE_CHECKING:
 SCENES = {
     "paper-cg": "the paper's three-arm benchmark",
     "humanoid": "a 16-joint capsule human",
+    "bvh": "the capsule human driven by a BVH motion-capture clip",
 }
 
 
 def make_scene(name: str, **options) -> SynthScene:
-    """The scene ``name`` built with ``options`` (``seed``, ``n_cameras``, ``resolution``)."""
+    """The scene ``name`` built with ``options`` (``seed``, ``n_cameras``, ``resolution``;
+    for ``bvh`` also ``clip``, ``start``, ``stop``, ``step``)."""
     if name == "paper-cg":
         from data_tools.synth.paper_cg import make_paper_cg
 
@@ -26,4 +28,8 @@ def make_scene(name: str, **options) -> SynthScene:
         from data_tools.synth.humanoid import make_humanoid
 
         return make_humanoid(**options)
+    if name == "bvh":
+        from data_tools.synth.bvh_scene import make_bvh_scene
+
+        return make_bvh_scene(**options)
     raise CaptureError(f"unknown scene {name!r} (known: {', '.join(SCENES)})")

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from data_tools.bvh import read_bvh, write_bvh
-from data_tools.capture import load_capture
+from data_tools.capture.load import load_capture
+from data_tools.cli import main
 from data_tools.errors import CaptureError
+from data_tools.files.bvh import read_bvh, write_bvh
 from data_tools.synth.bvh_scene import (
     CONTACT_GAP,
     IMAGE_MARGIN,
@@ -322,3 +323,15 @@ def test_a_tiny_render_is_a_capture_with_the_body_in_every_mask(clips, tmp_path)
             mask = cv2.imread(str(capture.mask_paths[cam.name][frame]), cv2.IMREAD_GRAYSCALE) > 0
             assert mask.sum() > 100
             assert not (mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+
+
+def test_mvcap_synth_bvh_names_frames_by_clip_frame_and_refuses_a_bad_window(
+    clips, tmp_path, capsys
+):
+    out = tmp_path / "cap"
+    argv = ["synth", "bvh", str(clips / SHORT), str(out), "--cameras", "3"]
+    argv += ["--resolution", "64x48", "--start", "30", "--stop", "36", "--quiet"]
+    assert main(argv) == 0
+    assert load_capture(out).frames == ("000030", "000033")
+    assert main(["synth", "bvh", str(clips / SHORT), str(tmp_path / "other"), "--stop", "999"]) == 1
+    assert "need 0 <= start < stop <= 239" in capsys.readouterr().err
