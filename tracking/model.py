@@ -1,4 +1,4 @@
-"""The skin-bone model: the first frame's mesh, each vertex carried rigidly by its nearest bone."""
+"""The skin-bone model: the first frame's mesh, each vertex carried rigidly by one bone."""
 
 from __future__ import annotations
 
@@ -6,8 +6,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking.capsules import segment_distances
 from tracking.errors import TrackingError
 from tracking.skeleton import Skeleton
+from tracking.template import TemplateOptions, filled_surface, fit_body, in_contact
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,14 +54,27 @@ class SkinBoneModel:
 
 
 def build_model(
-    skeleton: Skeleton, vertices: np.ndarray, normals: np.ndarray, faces: np.ndarray
+    skeleton: Skeleton,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    faces: np.ndarray,
+    zncc: np.ndarray | None = None,
+    options: TemplateOptions | None = None,
 ) -> SkinBoneModel:
-    """Attach each vertex of the mesh at the skeleton's frame to the bone segment nearest to it.
+    """The skin-bone model of the mesh at the skeleton's frame.
+
+    With ``options.fit`` (default), a capsule per bone is fitted to the mesh
+    (:mod:`tracking.template`); each vertex goes to the bone whose capsule surface it lies on,
+    vertices that are not trusted (low ``zncc``) or lie where parts touch are left out, and the
+    capsules fill in the surface the mesh lacks. Without, every vertex goes to its nearest bone
+    segment (the paper's model).
 
     Args:
         skeleton: joint positions at the mesh's frame, metres.
         vertices: ``(N, 3)`` metres; ``normals``: ``(N, 3)``; ``faces``: ``(F, 3)`` indices.
+        zncc: ``(N,)`` the vertices' photo-consistency, or ``None`` (every vertex trusted).
     """
+    options = options or TemplateOptions()
     vertices = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
     normals = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -69,38 +84,54 @@ def build_model(
         raise TrackingError("the model mesh needs one finite normal per vertex")
     if len(skeleton.bones) == 0:
         raise TrackingError("the skeleton needs at least one bone to build a model")
+    edge = mesh_resolution(vertices, faces)
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     unit = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
-    segments = skeleton.positions[skeleton.bones]
-    parts = np.argmin(segment_distances(vertices, segments), axis=1)
+    distances = segment_distances(vertices, skeleton.positions[skeleton.bones])
+    if not options.fit:
+        return _assembled(skeleton, vertices, unit, faces, np.argmin(distances, axis=1), edge)
+    trusted = np.ones(len(vertices), bool) if zncc is None else np.asarray(zncc) >= options.min_zncc
+    body = fit_body(skeleton, vertices, distances, trusted)
+    labels = body.labels(distances)
+    keep = trusted & ~in_contact(body, distances, labels, options.contact_edges * edge)
+    remap = np.cumsum(keep) - 1
+    kept_faces = remap[faces[keep[faces].all(axis=1)]]
+    added, added_normals, added_faces, added_labels = filled_surface(
+        body, vertices, unit, keep, edge, options.fill_edges * edge
+    )
+    return _assembled(
+        skeleton,
+        np.vstack([vertices[keep], added]),
+        np.vstack([unit[keep], added_normals]),
+        np.vstack([kept_faces, added_faces + int(keep.sum())]),
+        np.concatenate([labels[keep], added_labels]),
+        edge,
+    )
+
+
+def _assembled(
+    skeleton: Skeleton,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    faces: np.ndarray,
+    parts: np.ndarray,
+    edge: float,
+) -> SkinBoneModel:
+    """The model with its vertices sorted by bone."""
+    if len(vertices) == 0:
+        raise TrackingError("no vertex of the model mesh can be trusted")
     order = np.argsort(parts, kind="stable")
     renumber = np.empty_like(order)
     renumber[order] = np.arange(len(order))
     return SkinBoneModel(
         skeleton,
         vertices[order],
-        unit[order],
+        normals[order],
         renumber[faces],
         parts[order],
-        np.searchsorted(parts[order], np.arange(len(segments) + 1)),
-        mesh_resolution(vertices, faces),
+        np.searchsorted(parts[order], np.arange(len(skeleton.bones) + 1)),
+        edge,
     )
-
-
-def segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
-    """``(N, B)`` Euclidean distance (metres) from points ``(N, 3)`` to segments ``(B, 2, 3)``.
-
-    Expanded into matrix products (``|x - a - s ab|^2`` with ``s`` the clipped projection), so
-    that no ``(N, B, 3)`` temporaries are needed.
-    """
-    a, ab = segments[:, 0], segments[:, 1] - segments[:, 0]
-    length2 = np.einsum("bi,bi->b", ab, ab)
-    along = points @ ab.T - np.einsum("bi,bi->b", a, ab)  # (x - a) . ab
-    s = np.clip(along / length2, 0.0, 1.0)
-    to_a = np.einsum("ni,ni->n", points, points)[:, None] - 2 * points @ a.T
-    to_a += np.einsum("bi,bi->b", a, a)  # |x - a|^2
-    squared = to_a - 2 * s * along + s * s * length2
-    return np.sqrt(np.maximum(squared, 0.0))
 
 
 def mesh_resolution(vertices: np.ndarray, faces: np.ndarray) -> float:

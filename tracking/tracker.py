@@ -18,6 +18,7 @@ from tracking.neighbours import KnnIndex, NeighbourIndex
 from tracking.observation import Observation, fitted_normals
 from tracking.pose import Pose, PoseSpace
 from tracking.solver import ConvergenceCriteria, FitResult, LMOptions, fit
+from tracking.template import TemplateOptions
 from tracking.terms.base import Term
 from tracking.terms.data import METRICS, DataTerm, DataWeights
 from tracking.timing import Timings
@@ -70,6 +71,7 @@ class TrackOptions:
         normal_radius: point-to-plane uses observed normals fitted over this radius, in model
             edges (:func:`~tracking.observation.fitted_normals`: robust to reconstruction
             noise); 0 uses the mesh's own vertex normals.
+        model: how the first frame's mesh becomes the model (:mod:`tracking.template`).
     """
 
     method: str = "full"
@@ -82,6 +84,7 @@ class TrackOptions:
     normal_radius: float = 3.0
     lm: LMOptions = field(default_factory=LMOptions)
     suspect: SuspectRule = field(default_factory=SuspectRule)
+    model: TemplateOptions = field(default_factory=TemplateOptions)
 
     def __post_init__(self):
         if self.method not in METHODS:

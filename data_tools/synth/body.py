@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from data_tools.synth.capsules import capsule_mesh, nearest_on_segment, segment_distance
 from data_tools.synth.texture import SolidTexture
 from recon.mesh import Mesh
+from tracking.capsules import capsule_mesh, nearest_on_segment, segment_distance
 from tracking.kinematics import bone_transforms, joint_positions
 from tracking.skeleton import Skeleton
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from data_tools.synth.body import CapsuleBody, Pose
-from data_tools.synth.capsules import segments_distance
 from recon.camera import Camera
+from tracking.capsules import segments_distance
 
 
 def part_gap(body: CapsuleBody, pose: Pose, bone_a: int, bone_b: int) -> float:

@@ -19,9 +19,9 @@ from scipy.spatial.transform import Rotation
 
 from data_tools.synth.body import CapsuleBody, Pose
 from data_tools.synth.cameras import ring_cameras
-from data_tools.synth.capsules import segments_distance
 from data_tools.synth.scene import SynthScene
 from data_tools.synth.texture import random_texture
+from tracking.capsules import segments_distance
 from tracking.skeleton import Skeleton
 
 ARM_LENGTH = 1.0

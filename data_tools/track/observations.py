@@ -14,6 +14,7 @@ from tracking.errors import TrackingError
 from tracking.model import SkinBoneModel, build_model
 from tracking.observation import Observation
 from tracking.skeleton import Skeleton
+from tracking.template import TemplateOptions
 from tracking.tracker import METHODS, TrackOptions
 
 
@@ -54,10 +55,14 @@ def read_mesh(path: Path) -> Mesh:
     return mesh if mesh.normals is not None else mesh.with_vertex_normals()
 
 
-def model_from_mesh(skeleton: Skeleton, mesh: Mesh) -> SkinBoneModel:
-    """The skin-bone model of ``skeleton`` over the first frame's ``mesh``."""
+def model_from_mesh(
+    skeleton: Skeleton, mesh: Mesh, options: TemplateOptions | None = None
+) -> SkinBoneModel:
+    """The skin-bone model of ``skeleton`` over the first frame's ``mesh`` (its ``zncc``, when
+    it has one, says which vertices to trust)."""
+    zncc = mesh.attributes.get("zncc")
     try:
-        return build_model(skeleton, mesh.vertices, mesh.normals, mesh.faces)
+        return build_model(skeleton, mesh.vertices, mesh.normals, mesh.faces, zncc, options)
     except TrackingError as exc:
         raise TrackingError(f"model from the first frame's mesh: {exc}") from None
 

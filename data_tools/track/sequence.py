@@ -30,7 +30,8 @@ def track_sequence(
     Returns:
         The tracker, holding the model and one result per frame.
     """
-    model = model_from_mesh(skeleton, read_mesh(folder / f"{frames[0]}.ply"))
+    first = read_mesh(folder / f"{frames[0]}.ply")
+    model = model_from_mesh(skeleton, first, settings.tracker.model)
     tracker = Tracker(model, settings.options_for(model))
     tracker.on_fit = on_fit
     for frame in frames:

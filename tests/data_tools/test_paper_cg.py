@@ -8,10 +8,10 @@ from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
 from data_tools.files.track import read_track
-from data_tools.synth.capsules import segments_distance
 from data_tools.synth.measure import phantom_volume
 from data_tools.synth.paper_cg import make_paper_cg
 from recon.mesh_io import read_ply
+from tracking.capsules import segments_distance
 
 
 @pytest.fixture(scope="module")

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from data_tools.synth.cameras import look_at
-from data_tools.synth.capsules import capsule_mesh
 from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.visibility import Occluder, VisibilityOptions, point_visibility, visibility
+from tracking.capsules import capsule_mesh
 
 SIZE = (200, 150)
 K = np.array([[180.0, 0, 99.5], [0, 180, 74.5], [0, 0, 1]])

@@ -15,8 +15,10 @@ from tracking.model import SkinBoneModel, build_model
 from tracking.observation import Observation
 from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
+from tracking.template import TemplateOptions
 
 EDGE = 0.03  # metres: coarse meshes keep the tests fast
+PAPER_MODEL = TemplateOptions(fit=False)
 
 
 @dataclass
@@ -50,7 +52,9 @@ def make_rig(frame: int) -> Rig:
     body, reference = scene.body, scene.poses[frame]
     skeleton = Skeleton(body.skeleton.names, body.skeleton.parents, body.joints(reference))
     mesh = body.surface_mesh(reference, EDGE)
-    model = build_model(skeleton, mesh.vertices, mesh.normals, mesh.faces)
+    # The paper's model, so that these tests of the tracker do not depend on the template fit
+    # (tested on its own in test_template.py).
+    model = build_model(skeleton, mesh.vertices, mesh.normals, mesh.faces, None, PAPER_MODEL)
     return Rig(body, reference, model, PoseSpace(skeleton))
 
 

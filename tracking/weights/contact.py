@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking.capsules import segment_distances
 from tracking.errors import TrackingError
-from tracking.model import SkinBoneModel, segment_distances
+from tracking.model import SkinBoneModel
 from tracking.neighbours import KnnIndex, NeighbourIndex
 from tracking.terms.base import logistic
 

@@ -96,3 +96,19 @@ def segments_distance(a0, a1, b0, b1, samples: int = 4001) -> float:
     s = np.linspace(0.0, 1.0, samples)[:, None]
     points = np.asarray(a0) + s * (np.asarray(a1) - np.asarray(a0))
     return float(segment_distance(points, np.asarray(b0), np.asarray(b1)).min())
+
+
+def segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """``(N, B)`` Euclidean distance (metres) from points ``(N, 3)`` to segments ``(B, 2, 3)``.
+
+    Expanded into matrix products (``|x - a - s ab|^2`` with ``s`` the clipped projection), so
+    that no ``(N, B, 3)`` temporaries are needed.
+    """
+    a, ab = segments[:, 0], segments[:, 1] - segments[:, 0]
+    length2 = np.einsum("bi,bi->b", ab, ab)
+    along = points @ ab.T - np.einsum("bi,bi->b", a, ab)  # (x - a) . ab
+    s = np.clip(along / length2, 0.0, 1.0)
+    to_a = np.einsum("ni,ni->n", points, points)[:, None] - 2 * points @ a.T
+    to_a += np.einsum("bi,bi->b", a, a)  # |x - a|^2
+    squared = to_a - 2 * s * along + s * s * length2
+    return np.sqrt(np.maximum(squared, 0.0))

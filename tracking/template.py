@@ -1,0 +1,191 @@
+"""A body fitted to the skeleton and the first frame's mesh: a capsule per bone, its radius
+measured on the mesh, used to label the mesh's vertices, to find where parts touch, and to fill
+in the surface the mesh lacks.
+
+A reconstruction of the first frame is incomplete where parts touch (no camera sees between
+them) and holds surface that is not the body's (the uncarved gap, phantom volume). Labelled by
+the nearest bone *segment*, a fat torso's surface goes to the thin bones beside it; built as it
+is, the model's forearm is a half shell glued to the torso by a bridge. Measured on the CMU
+motion suite (docs/tracking.md), that model, not the solver, loses the arms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from tracking.capsules import capsule_mesh, segment_distances
+from tracking.errors import TrackingError
+from tracking.skeleton import Skeleton
+
+_MIN_RADIUS_SHARE = 0.1  # of its length: a bone no vertex of the mesh measures
+_START_QUANTILE = 10  # percent
+_REFITS = 2
+
+
+@dataclass(frozen=True)
+class TemplateOptions:
+    """How the first frame's mesh becomes the model.
+
+    Attributes:
+        fit: fit the capsules and use them (``False``: the paper's model, every vertex of the
+            mesh labelled by its nearest bone segment, kept as it is).
+        min_zncc: vertices with a lower ZNCC (-1: seen by fewer than two cameras) are not
+            trusted: they measure no radius and are left out of the model (a mesh without
+            ZNCC trusts every vertex).
+        contact_edges: vertices closer than this many mesh edges to the capsule of a part
+            they are not joined to lie where parts touch: left out (their surface is the
+            reconstruction's, not the body's).
+        fill_edges: a capsule's surface farther than this many edges from every kept vertex
+            of its part is missing from the mesh, and is added from the capsule.
+    """
+
+    fit: bool = True
+    min_zncc: float = 0.3
+    contact_edges: float = 2.0
+    fill_edges: float = 1.5
+
+    def __post_init__(self):
+        for name in ("contact_edges", "fill_edges"):
+            if not getattr(self, name) >= 0:
+                raise TrackingError(f"{name} {getattr(self, name)}: must be >= 0")
+        if not -1 <= self.min_zncc <= 1:
+            raise TrackingError(f"min_zncc {self.min_zncc}: must be a ZNCC value in [-1, 1]")
+
+
+@dataclass(frozen=True, eq=False)
+class FittedBody:
+    """Capsules around a skeleton's bones.
+
+    Attributes:
+        segments: ``(B, 2, 3) float64`` the bones' end points, metres.
+        radii: ``(B,) float64`` capsule radii, metres.
+        joined: ``(B, B) bool``: bones that share a joint (each with itself).
+    """
+
+    segments: np.ndarray
+    radii: np.ndarray
+    joined: np.ndarray
+
+    def surface_distances(self, distances: np.ndarray) -> np.ndarray:
+        """``(N, B)`` signed distance to each capsule's surface, from the ``(N, B)``
+        distances to the bone segments (negative inside)."""
+        return distances - self.radii
+
+    def labels(self, distances: np.ndarray) -> np.ndarray:
+        """``(N,) int64``: the bone whose capsule surface each point is nearest to (or most
+        inside of)."""
+        return np.argmin(np.abs(self.surface_distances(distances)), axis=1)
+
+
+def joined_bones(skeleton: Skeleton) -> np.ndarray:
+    """``(B, B) bool``: bones that share a joint (each bone with itself included)."""
+    bones = skeleton.bones
+    return (bones[:, None, :, None] == bones[None, :, None, :]).any(axis=(2, 3))
+
+
+def fit_body(
+    skeleton: Skeleton, vertices: np.ndarray, distances: np.ndarray, trusted: np.ndarray
+) -> FittedBody:
+    """Capsule radii measured on a mesh.
+
+    A bone's radius is the median distance to its segment of the trusted vertices on its
+    capsule's surface that project inside the middle of its span (about its end joints the
+    neighbouring bones' surfaces meet). Which capsule a vertex lies on depends on the radii:
+    they start from a low quantile of the distances of the vertices nearest to each segment
+    (a short bone inside a fat part, a clavicle in the torso, has the torso's surface nearest
+    to its segment, but none of it nearer than its own radius), and are measured again twice
+    on the labels they give.
+
+    Args:
+        vertices: ``(N, 3)`` the mesh's vertices, metres.
+        distances: ``(N, B)`` their distances (metres) to the bone segments.
+        trusted: ``(N,) bool`` the vertices that measure the body.
+    """
+    segments = skeleton.positions[skeleton.bones]
+    inside = (
+        np.stack([_inside_span(vertices, a, c) for a, c in segments], axis=1) & trusted[:, None]
+    )
+    nearest = np.argmin(distances, axis=1)
+    lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
+    radii = _per_bone(distances, inside, nearest, lengths, _START_QUANTILE)
+    for _ in range(_REFITS):
+        body = FittedBody(segments, radii, joined_bones(skeleton))
+        radii = _per_bone(distances, inside, body.labels(distances), lengths, 50)
+    return FittedBody(segments, radii, joined_bones(skeleton))
+
+
+def _inside_span(points: np.ndarray, a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    axis = c - a
+    along = (points - a) @ axis / max(float(axis @ axis), 1e-300)
+    return (along > 0.15) & (along < 0.85)
+
+
+def _per_bone(distances, inside, labels, lengths, quantile: float) -> np.ndarray:
+    """Per bone, the ``quantile`` (percent) of the distances of its labelled vertices inside
+    its span; a bone none measures gets a tenth of its length."""
+    radii = _MIN_RADIUS_SHARE * lengths
+    for b in range(len(lengths)):
+        values = distances[inside[:, b] & (labels == b), b]
+        if values.size:
+            radii[b] = float(np.percentile(values, quantile))
+    return radii
+
+
+def in_contact(body: FittedBody, distances: np.ndarray, labels: np.ndarray, margin: float):
+    """``(N,) bool``: points within ``margin`` (metres) of the capsule of a bone not joined to
+    their own (``labels``), or inside it."""
+    surface = body.surface_distances(distances)
+    surface = np.where(body.joined[labels], np.inf, surface)
+    return surface.min(axis=1) < margin
+
+
+def filled_surface(
+    body: FittedBody,
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    kept: np.ndarray,
+    edge: float,
+    reach: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The capsules' surface where the mesh's kept vertices do not cover it.
+
+    Per bone, the capsule meshed at ``edge``, without what lies inside another capsule (the
+    body's inside), outside the mesh (a reconstruction holds all of the body: a capsule
+    reaching out of it is too fat there), or within ``reach`` (metres) of a kept vertex.
+
+    Args:
+        vertices, normals: ``(N, 3)`` the mesh's vertices and unit normals.
+        kept: ``(N,) bool`` its vertices the model keeps.
+
+    Returns:
+        ``vertices (M, 3)``, outward ``normals (M, 3)``, ``faces (F, 3)`` (into the new
+        vertices; triangles with a dropped corner are left out) and ``labels (M,)``.
+    """
+    parts, offset = [], 0
+    mesh, near_kept = cKDTree(vertices), cKDTree(vertices[kept]) if kept.any() else None
+    for b, ((a, c), radius) in enumerate(zip(body.segments, body.radii)):
+        points, faces = capsule_mesh(a, c, radius, edge)
+        _, nearest = mesh.query(points)
+        outside = np.einsum("ij,ij->i", points - vertices[nearest], normals[nearest]) > 0
+        keep = ~_inside_others(body, points, b) & ~outside
+        if near_kept is not None:
+            keep &= near_kept.query(points)[0] >= reach
+        remap = np.cumsum(keep) - 1
+        faces = remap[faces[keep[faces].all(axis=1)]] + offset
+        axis = c - a
+        along = np.clip((points[keep] - a) @ axis / max(axis @ axis, 1e-300), 0, 1)
+        outward = points[keep] - (a + along[:, None] * axis)
+        outward /= np.maximum(np.linalg.norm(outward, axis=1, keepdims=True), 1e-12)
+        parts.append((points[keep], outward, faces, np.full(int(keep.sum()), b)))
+        offset += int(keep.sum())
+    points, outward, faces, labels = (np.concatenate(column) for column in zip(*parts))
+    return points.reshape(-1, 3), outward.reshape(-1, 3), faces.reshape(-1, 3), labels
+
+
+def _inside_others(body: FittedBody, points: np.ndarray, bone: int) -> np.ndarray:
+    others = [c for c in range(len(body.radii)) if c != bone]
+    distances = segment_distances(points, body.segments[others])
+    return (distances < body.radii[others]).any(axis=1)
