@@ -1,16 +1,22 @@
-"""The tracker: known poses recovered, the paper's defects, suspect frames."""
+"""The tracker: known poses recovered, the paper's two defects and each method on them,
+suspect and missing frames."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import minimize_scalar
 
+from data_tools.synth.measure import part_gap
+from data_tools.synth.observe import Degradation, degrade
 from recon.mesh import Mesh
 from tracking.errors import TrackingError
 from tracking.gaps import fill_gaps
 from tracking.observation import Observation
-from tracking.terms.data import METRICS
-from tracking.tracker import Tracker, TrackOptions
+from tracking.pose import Pose
+from tracking.tracker import METHODS, Tracker, TrackOptions
+
+ARM_A, ARM_C = 0, 2  # paper-cg's outer arms (bones j0-j1 and j2-j3), which touch at t8-t10
 
 
 def perturbed(rig, seed: int, translation=0.03, rotation=0.06):
@@ -35,50 +41,177 @@ def joint_error(rig, result, truth) -> float:
     return float(np.linalg.norm(result.joints - rig.space.joints(truth), axis=1).mean())
 
 
-@pytest.mark.parametrize("metric", METRICS)
-def test_a_known_pose_is_recovered_from_a_perturbation(apart, metric):
+@pytest.mark.parametrize(
+    ("metric", "method", "tolerance"),
+    [("point-to-plane", method, 0.005) for method in METHODS] + [("point-to-point", "full", 0.2)],
+)
+def test_a_known_pose_is_recovered_from_a_perturbation(apart, metric, method, tolerance):
+    """The true surface, sampled unlike the model: each method recovers the pose to within
+    ``tolerance`` model edges (point-to-plane measured 0.001-0.002 edges; point-to-point stalls
+    short of the minimum, measured 0.15 edges, see docs/tracking.md)."""
     truth = perturbed(apart, seed=3)
     start_error = np.linalg.norm(
         apart.space.joints(truth) - apart.space.joints(apart.space.rest()), axis=1
     )
     assert start_error.mean() > 0.05
-    _, result = track_one(apart, apart.observe(apart.surface(truth)), metric=metric)
-    tolerance = 0.1 if metric == "point-to-plane" else 0.3  # of the 3 cm mesh edge
-    assert joint_error(apart, result, truth) < tolerance * 0.03
+    observation = apart.observe(apart.surface(truth))
+    _, result = track_one(apart, observation, metric=metric, method=method)
+    assert joint_error(apart, result, truth) < tolerance * apart.model.edge
     assert result.converged and result.status == "ok"
     assert result.iterations > 1 and result.energy > 0
 
 
-def defective_observation(rig, truth, seed=0) -> Observation:
-    """Arms A and C touching: C's contact region cut away, and a phantom blob (ZNCC -1) beside
-    C, where a visual hull leaves one."""
+# ---------------------------------------------------------------- the paper's two defects
+#
+# Modelled reconstructions of paper-cg at the model's resolution (observed points 0.9 model
+# edges apart, the edge e = 3 cm here), as docs/method.md describes them:
+# - a phantom volume: a ball of 5 e radius sunk 1 e into arm C, its surface seen by no camera
+#   pair (ZNCC -1) and the true surface inside it lost;
+# - contact: arms A and C touching (4 mm apart); the visual hull leaves the crevice between them
+#   uncarved (the space within ``width`` of both arms), so the true surface in it is lost and the
+#   crevice's boundary is observed instead, as photo-consistent as the true surface (ZNCC 0.8),
+#   as the paper has it: only the model side (rho_c) can tell.
+# Joint errors are in model edges: "holds" is a worst joint under 0.1 e, "loses" a mean or worst
+# joint error of a few tenths of an edge. The figures each test measured are in its docstring.
+
+
+def errors(rig, observation, truth, methods=tuple(METHODS)) -> dict[str, tuple[float, float]]:
+    """``{method: (mean, worst)}`` joint error in model edges after tracking ``observation``."""
+    found = {}
+    for method in methods:
+        _, result = track_one(rig, observation, method=method)
+        error = np.linalg.norm(result.joints - rig.space.joints(truth), axis=1) / rig.model.edge
+        found[method] = (float(error.mean()), float(error.max()))
+    return found
+
+
+def touching_truth(rig, seed: int) -> Pose:
+    """A small random motion of the touching rig with arm C then turned about arm B, so that
+    A and C keep the reference gap instead of passing through each other."""
+    start = perturbed(rig, seed, translation=0.01, rotation=0.02)
+    joints = rig.space.joints(start)
+    axis = (joints[2] - joints[1]) / np.linalg.norm(joints[2] - joints[1])
+    gap = part_gap(rig.body, rig.reference, ARM_A, ARM_C)
+
+    def turned(angle: float) -> Pose:
+        delta = np.zeros(rig.space.n_params)
+        delta[9:12] = angle * axis  # the rotation of j2, which carries arm C
+        return rig.space.retract(start, delta)
+
+    def miss(angle: float) -> float:
+        return (part_gap(rig.body, rig.body_pose(turned(angle)), ARM_A, ARM_C) - gap) ** 2
+
+    truth = turned(minimize_scalar(miss, bounds=(-0.1, 0.1), method="bounded").x)
+    assert part_gap(rig.body, rig.body_pose(truth), ARM_A, ARM_C) == pytest.approx(gap, abs=1e-4)
+    return truth
+
+
+def crevice_observation(rig, truth, width_edges: float) -> Observation:
+    """The true surface with the crevice between arms A and C (``width_edges`` model edges)
+    uncarved: the surface in it lost, its boundary observed with the true surface's ZNCC."""
+    edge = rig.model.edge
+    width = width_edges * edge
+    degradation = Degradation(
+        phantom=False,
+        contact_cut=width,
+        bridge=width,
+        bridge_zncc=(0.8, 0.1),
+        noise=0.0,
+        step=0.9 * edge,
+    )
     pose = rig.body_pose(truth)
-    mesh = rig.surface(truth)
-    to_a = rig.body.part_distances(mesh.vertices, pose)[:, 0]
-    keep = ~((mesh.attributes["part"] == 2) & (to_a < 0.04))
-    a, c = rig.body.posed_segments(pose)[[0, 2]]
+    rng = np.random.default_rng(0)
+    mesh = degrade(rig.surface(truth), rig.body, pose, [], [], degradation, rng)
+    return Observation(mesh.vertices, mesh.normals, mesh.attributes["zncc"].astype(np.float64))
+
+
+def with_phantom(rig, truth, observation: Observation) -> Observation:
+    """``observation`` with a phantom ball of 5 model edges' radius sunk 1 edge into arm C, on
+    the side away from arm A: its surface at the mesh's resolution with ZNCC -1, and the
+    observed points inside it removed."""
+    edge = rig.model.edge
+    pose = rig.body_pose(truth)
+    a, c = rig.body.posed_segments(pose)[[ARM_A, ARM_C]]
     side = np.cross(c[1] - c[0], a[1] - a[0])
-    centre = c.mean(axis=0) + 0.22 * side / np.linalg.norm(side)
-    rng = np.random.default_rng(seed)
-    normals = rng.normal(size=(800, 3))
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    blob = centre + 0.12 * normals
-    outside = rig.body.signed_distance(blob, pose) > 0.01
+    radius = 5 * edge
+    centre = c.mean(axis=0) + (rig.body.radii[ARM_C] + radius - edge) * side / np.linalg.norm(side)
+    spacing = 0.9 * edge
+    directions = fibonacci_sphere(round(4 * np.pi * radius**2 / (spacing**2 * np.sqrt(3) / 2)))
+    ball = centre + radius * directions
+    outside = rig.body.signed_distance(ball, pose) > 0
+    kept = np.linalg.norm(observation.points - centre, axis=1) > radius
     return Observation(
-        np.vstack([mesh.vertices[keep], blob[outside]]),
-        np.vstack([mesh.normals[keep], normals[outside]]),
-        np.concatenate([np.full(keep.sum(), 0.9), np.full(outside.sum(), -1.0)]),
+        np.vstack([observation.points[kept], ball[outside]]),
+        np.vstack([observation.normals[kept], directions[outside]]),
+        np.concatenate([observation.zncc[kept], np.full(outside.sum(), -1.0)]),
     )
 
 
-def test_missing_surface_and_a_phantom_are_tracked_by_full_and_not_by_icp(touching):
-    truth = perturbed(touching, seed=1, translation=0.01, rotation=0.02)
-    observation = defective_observation(touching, truth)
-    _, full = track_one(touching, observation, method="full")
-    _, icp = track_one(touching, observation, method="icp")
-    assert joint_error(touching, full, truth) < 0.005
-    assert joint_error(touching, icp, truth) > 0.01
-    assert full.status == "ok"
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """``(n, 3)`` evenly spread unit vectors (a Fibonacci lattice)."""
+    i = np.arange(n) + 0.5
+    z = 1 - 2 * i / n
+    ring = np.sqrt(1 - z * z)
+    phi = np.pi * (1 + np.sqrt(5)) * i
+    return np.column_stack([ring * np.cos(phi), ring * np.sin(phi), z])
+
+
+def test_a_phantom_fails_icp_and_rho_c_and_not_rho_p_or_full(apart):
+    """Arms apart, a phantom beside arm C. Measured (mean / worst joint, edges): icp 0.34 /
+    0.84, rho_c 0.37 / 0.79, rho_p 0.003 / 0.005, full 0.002 / 0.003."""
+    truth = perturbed(apart, seed=1, translation=0.01, rotation=0.02)
+    found = errors(apart, with_phantom(apart, truth, apart.observe(apart.surface(truth))), truth)
+    for method in ("icp", "rho_c"):
+        assert found[method][0] > 0.25, found
+    for method in ("rho_p", "full"):
+        assert found[method][1] < 0.05, found
+    assert found["icp"][0] - found["full"][0] > 0.25, found
+    # nothing in contact: rho_c has nothing to fix on top of rho_p
+    assert abs(found["full"][0] - found["rho_p"][0]) * apart.model.edge < 0.001, found
+
+
+@pytest.mark.parametrize(
+    "width",
+    [
+        3.5,
+        pytest.param(
+            5.0,
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="rho_c reaches about 2 edges (tau_c = 1 edge): a crevice 5 edges wide "
+                "halves icp's error but is not held. Measured (mean / worst joint, edges): icp "
+                "0.56 / 1.03, rho_p 0.55 / 1.02, rho_c 0.26 / 0.48, full 0.26 / 0.48",
+            ),
+        ),
+    ],
+)
+def test_contact_fails_icp_and_rho_p_and_not_rho_c_or_full(touching, width):
+    """Arms A and C touching, the crevice ``width`` edges wide. Measured at 3.5 edges (mean /
+    worst joint, edges): icp 0.11 / 0.24, rho_p 0.11 / 0.24, rho_c 0.047 / 0.070, full 0.042
+    / 0.067 (over seeds 1-6: icp's worst 0.24-0.34, full's 0.02-0.07)."""
+    truth = touching_truth(touching, seed=1)
+    found = errors(touching, crevice_observation(touching, truth, width), truth)
+    for method in ("icp", "rho_p"):
+        assert found[method][1] > 0.2, found
+    for method in ("rho_c", "full"):
+        assert found[method][1] < 0.1, found
+    assert found["icp"][1] - found["full"][1] > 0.15, found
+    # the crevice is as photo-consistent as the body: rho_p has nothing to fix on top of rho_c
+    assert abs(found["full"][0] - found["rho_c"][0]) * touching.model.edge < 0.001, found
+    assert abs(found["rho_p"][0] - found["icp"][0]) * touching.model.edge < 0.001, found
+
+
+def test_contact_and_a_phantom_together_need_both_weights(touching):
+    """The 3.5-edge crevice and the phantom in one frame: only full holds. Measured (mean /
+    worst joint, edges): icp 0.52 / 1.45, rho_c 0.52 / 1.21, rho_p 0.11 / 0.27, full 0.044 /
+    0.071."""
+    truth = touching_truth(touching, seed=1)
+    observation = with_phantom(touching, truth, crevice_observation(touching, truth, 3.5))
+    found = errors(touching, observation, truth)
+    assert found["full"][1] < 0.1, found
+    for method in ("icp", "rho_c", "rho_p"):
+        assert found[method][1] > 0.2, found
+        assert found[method][1] - found["full"][1] > 0.15, found
 
 
 def test_a_bad_frame_is_suspect_and_tracking_goes_on(apart):
