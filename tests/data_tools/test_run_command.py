@@ -14,6 +14,7 @@ import pytest
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
 from data_tools.files.toml import dumps, read_toml
+from data_tools.reconstruction.files import frame_complete
 
 # Six frames at 3 cm: about half a second each, long enough to kill a run between frames.
 RUN = ["--voxel", "0.03", "--quiet"]
@@ -187,7 +188,18 @@ def test_config_file_with_flags_over_it(capture, tmp_path):
     )
 
 
-def test_sigkill_mid_run_then_rerun_gives_the_uninterrupted_result(capture, reference, tmp_path):
+def frame_files(out: Path, frame: str) -> dict[str, tuple[int, int, str]]:
+    """The files of one frame in OUT/meshes: ``{name: (inode, mtime_ns, sha256)}``."""
+    files = sorted((out / "meshes").glob(f"{frame}.*"))
+    return {
+        p.name: (p.stat().st_ino, p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+        for p in files
+    }
+
+
+def test_sigkill_mid_run_then_rerun_keeps_finished_frames_and_gives_the_same_result(
+    capture, reference, tmp_path, capsys
+):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "data_tools.cli", "run", str(capture), str(out)]
     argv += ["--workers", "1", *RUN]
@@ -204,7 +216,16 @@ def test_sigkill_mid_run_then_rerun_gives_the_uninterrupted_result(capture, refe
         run.wait()
     assert run.returncode == -signal.SIGKILL
     assert len(list((out / "meshes").glob("*.ply"))) < 6 and not (out / "track.json").exists()
+    frames = [f"{f:06d}" for f in range(4, 10)]
+    finished = {f: frame_files(out, f) for f in frames if frame_complete(out, f)}
+    assert 1 <= len(finished) < 6, finished
+    capsys.readouterr()
     assert main(["run", str(capture), str(out), "--workers", "2", *RUN]) == 0
+    said = capsys.readouterr().out
+    kept = len(finished)
+    assert f"{6 - kept} reconstructed, {kept} kept" in said
+    # The frames finished before the kill were reused as they were: same files, not rewritten.
+    assert {f: frame_files(out, f) for f in finished} == finished
     assert_same_results(out, reference)
 
 
