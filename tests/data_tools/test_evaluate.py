@@ -124,17 +124,20 @@ def test_zncc_scores_flag_far_vertices():
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
-    """paper-cg frames 6-8 (phantom volume, then contact), 6 cameras at 128x96, recon and track."""
+    """paper-cg frames 5-8 (the model's frame, then phantom volume, then contact at t8), 12
+    cameras at 160x120 and 3 cm voxels: recon and track."""
     root = tmp_path_factory.mktemp("eval")
     capture, out = root / "cap", root / "out"
-    args = ["synth", "paper-cg", str(capture), "--frames", "6:9", "--cameras", "6"]
-    assert main([*args, "--resolution", "128x96", "--quiet"]) == 0
-    assert main(["recon", str(capture), str(out), "--quiet"]) == 0
+    args = ["synth", "paper-cg", str(capture), "--frames", "5:9", "--cameras", "12"]
+    assert main([*args, "--resolution", "160x120", "--quiet"]) == 0
+    assert main(["recon", str(capture), str(out), "--voxel", "0.03", "--quiet"]) == 0
     assert main(["track", str(capture), str(out), "--quiet"]) == 0
     return capture, out
 
 
 def test_eval_scores_a_run_and_compares_methods(run, capsys):
+    """Measured (joint error at t6, t7, t8 in cm, with 3 cm voxels): icp 2.00, 2.15, 1.01;
+    full 0.63, 0.68, 0.42; ZNCC AUC 0.78-0.85."""
     capture, out = run
     assert (
         main(["eval", str(out), "--gt", str(capture / "ground_truth"), "--methods", "icp,full"])
@@ -145,20 +148,28 @@ def test_eval_scores_a_run_and_compares_methods(run, capsys):
     result = json.loads((out / "eval.json").read_text())
     assert set(result["tracks"]) == {"track", "icp", "full"}
     assert (out / "methods" / "icp" / "track.json").is_file()
-    frames = ["000006", "000007", "000008"]
+    frames = ["000005", "000006", "000007", "000008"]
     assert result["frames"] == frames
-    assert result["scene"] == {"phantom_frames": frames, "contact_frames": ["000008"]}
+    assert result["scene"] == {"phantom_frames": frames[1:], "contact_frames": ["000008"]}
+    voxel_cm = 100 * result["voxel_m"]
+    assert voxel_cm == pytest.approx(3.0)
     full = result["tracks"]["full"]["errors"]
-    assert full["frames"] == frames and full["mean_cm"][0] == pytest.approx(0.0, abs=1e-6)
-    # the voxels are about 8 cm here: the tracker stays within a voxel of the truth
-    assert max(full["mean_cm"]) < 100 * result["voxel_m"]
+    icp = result["tracks"]["icp"]["errors"]
+    assert full["frames"] == frames == icp["frames"]
+    assert result["tracks"]["track"]["errors"] == full  # the run's track is the default, full
+    # full within a third of a voxel of the truth at every frame; at the phantom frames it beats
+    # icp by a quarter of a voxel at least, and by 0.4 voxel on average
+    assert max(full["mean_cm"]) < voxel_cm / 3, full
+    gain = np.array(icp["mean_cm"][1:]) - np.array(full["mean_cm"][1:])
+    assert np.all(gain > 0.1 * voxel_cm) and gain[:2].min() > 0.25 * voxel_cm, gain
+    assert gain.mean() > 0.3 * voxel_cm, gain
     recon = result["reconstruction"]
     assert [r["frame"] for r in recon] == frames
     for row in recon:
         assert 0 < row["accuracy_mean_cm"] <= row["accuracy_p90_cm"]
-        assert 0 < row["completeness_pct"] <= 100 and 0 <= row["zncc_auc"] <= 1
-    # even with 8 cm voxels and 6 cameras, low ZNCC points at the phantom surface
-    assert np.mean([row["zncc_auc"] for row in recon]) > 0.55
+        assert 50 < row["completeness_pct"] <= 100
+        # low ZNCC points at the surface that is not the body's (the phantom, the hull)
+        assert row["zncc_auc"] > 0.75, row
     assert set(result["recon_seconds"]["000006"]) >= {"hull", "photo_consistency"}
     assert result["skipped"] == {}
     with (out / "eval_methods.csv").open() as f:
@@ -166,7 +177,7 @@ def test_eval_scores_a_run_and_compares_methods(run, capsys):
     assert [r["track"] for r in rows] == ["track", "icp", "full"]
     assert float(rows[2]["mean_cm"]) == pytest.approx(np.mean(full["mean_cm"]))
     with (out / "eval_joints.csv").open() as f:
-        assert len(list(csv.DictReader(f))) == 3 * 3 * 4  # tracks x frames x joints
+        assert len(list(csv.DictReader(f))) == 3 * 4 * 4  # tracks x frames x joints
     with (out / "eval_frames.csv").open() as f:
         header = next(csv.reader(f))
     assert {"frame", "accuracy_mean_cm", "joint_error_icp_cm", "recon_hull_s"} <= set(header)
