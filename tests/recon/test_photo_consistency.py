@@ -145,6 +145,34 @@ def test_distorted_lenses_are_sampled_at_distorted_projections(plane):
     assert np.median(ignored[moved]) < 0.7
 
 
+def test_a_camera_occluded_by_another_part_of_the_mesh_is_left_out(plane):
+    """A 20 cm square 50 cm above the plane hides part of it from camera c0 only. The plane's
+    ZNCC there comes from the other three cameras and stays high; c0's patches show the square
+    and would spoil it."""
+    blocker = _plane(half=0.1, step=0.025)
+    centre = np.array([0.44, 0.07, 0.5])  # on the way from c0 to the plane's middle
+    mesh = Mesh(
+        np.vstack([plane.vertices, blocker.vertices + centre]),
+        np.vstack([plane.faces, blocker.faces + plane.n_vertices]),
+    ).with_vertex_normals()
+    cams = _cameras()
+    images = _images(cams, mesh, [0, 0, 0, 0])
+    result = mesh_photo_consistency(mesh, cams, images)
+    # where the segment from a plane vertex to c0 crosses z = 0.5, from the square's middle
+    crossing = mesh.vertices + 0.5 / cams[0].centre[2] * (cams[0].centre - mesh.vertices)
+    off = np.abs(crossing[:, :2] - centre[:2]).max(axis=1)
+    on_plane = np.arange(mesh.n_vertices) < plane.n_vertices
+    hidden, clear = on_plane & (off < 0.09), on_plane & (off > 0.12)
+    assert hidden.sum() > 50
+    assert not result.visibility[hidden, 0].any()
+    assert result.visibility[clear, 0].mean() > 0.9
+    assert np.all(result.n_views[hidden] == 3) and np.median(result.zncc[hidden]) > 0.95
+    ignored = result.visibility.copy()
+    ignored[hidden, 0] = True
+    spoilt = vertex_zncc(mesh.vertices, mesh.normals, ignored, cams, images)
+    assert np.median(spoilt[hidden]) < 0.7
+
+
 def test_fewer_than_two_cameras_give_minus_one(plane, consistent):
     cams, images = consistent
     vis = np.zeros((plane.n_vertices, len(cams)), dtype=bool)
