@@ -43,6 +43,9 @@ def read_easymocap(
                         f"{intri_path}: no W_{name}/H_{name} and no image to take the size from"
                     )
                 wh = sizes[name]
+            # checked here, with neutral extrinsics, so that a bad K, distortion or size is
+            # reported against intri.yml, the file that holds them
+            checked_camera(intri_path, name, K, dist, np.eye(3), np.zeros(3), *wh)
             intrinsics[name] = (K, dist, wh)
     with open_storage(extri_path) as fs:
         extri_names = read_names(fs, extri_path)
