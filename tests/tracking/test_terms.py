@@ -57,9 +57,22 @@ def test_rho_c_is_near_0_inside_another_part(apart):
     assert np.median(contact.options.rho(d)) < 0.02
 
 
-def test_rho_p_follows_eq_3():
-    rho = ReliabilityOptions(alpha=10, tau=0.5).rho(np.array([-1.0, 0.5, 1.0]))
-    assert rho[0] < 1e-6 and rho[1] == pytest.approx(0.5) and rho[2] > 0.99
+def test_rho_p_follows_eq_3_with_the_values_its_defaults_are_chosen_for():
+    """tracking/weights/reliability.py: rho_p 3e-7 for unseen vertices (ZNCC -1), 0.007 at
+    ZNCC 0, 0.12 at 0.3, 0.5 at tau_p, 0.88 at 0.7."""
+    rho = ReliabilityOptions().rho(np.array([-1.0, 0.0, 0.3, 0.5, 0.7]))
+    assert rho == pytest.approx([3e-7, 0.007, 0.12, 0.5, 0.88], rel=0.05)
+    other = ReliabilityOptions(alpha=4.0, tau=0.2).rho(np.array([0.2, 0.7]))
+    assert other == pytest.approx([0.5, 1 / (1 + np.exp(-2.0))], rel=1e-12)
+
+
+def test_rho_c_defaults_span_touching_to_two_edges():
+    """ContactOptions.derived: rho_c 0.02 at touching (d = 0), 0.5 at one edge, 0.98 at two."""
+    edge = 0.012
+    options = ContactOptions.derived(edge)
+    assert options.tau == edge and options.alpha == pytest.approx(4 / edge)
+    rho = options.rho(np.array([0.0, edge, 2 * edge]))
+    assert rho == pytest.approx([0.018, 0.5, 0.982], abs=0.001)
 
 
 def test_bad_parameters_are_refused():
@@ -81,20 +94,30 @@ def moved_observation(rig, seed=0):
     return Observation(mesh.vertices, mesh.normals, rng.uniform(-1, 1, mesh.n_vertices)), truth
 
 
-def test_energy_is_eq_4(touching):
-    """Brute-force Eq. 4 from its definition, with rho_c and rho_p at the pose."""
+@pytest.mark.parametrize("metric", METRICS)
+def test_energy_is_eq_4(touching, metric):
+    """Brute-force Eq. 4 from its definition, with rho_c and rho_p at the pose; point-to-plane
+    measures each pair along the normal of its observed point."""
     obs, _ = moved_observation(touching)
     pose = touching.space.rest()
-    term = full_term(touching, obs, "point-to-point")
+    term = full_term(touching, obs, metric)
     term.refresh(pose)
     rho_p = ReliabilityOptions().rho(obs.zncc)
     rc, x = rho_c(touching, pose)
     _, u_v = cKDTree(obs.points).query(x)
     _, v_u = cKDTree(x).query(obs.points)
-    first = rc * rho_p[u_v] * np.sum((x - obs.points[u_v]) ** 2, axis=1)
-    second = rc[v_u] * rho_p * np.sum((obs.points - x[v_u]) ** 2, axis=1)
+
+    def squared(model_points, observed):
+        diff = model_points - obs.points[observed]
+        if metric == "point-to-point":
+            return np.sum(diff**2, axis=1)
+        return np.einsum("ij,ij->i", diff, obs.normals[observed]) ** 2
+
+    first = rc * rho_p[u_v] * squared(x, u_v)
+    second = rc[v_u] * rho_p * squared(x[v_u], np.arange(len(obs.points)))
     expected = (first.sum() + second.sum()) / (rc.sum() * rho_p.sum())
     assert term.energy(pose) == pytest.approx(expected, rel=1e-9)
+    assert term.linearize(pose).energy == pytest.approx(expected, rel=1e-9)
 
 
 @pytest.mark.parametrize("metric", METRICS)
