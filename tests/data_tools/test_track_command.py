@@ -44,12 +44,14 @@ def test_track_writes_track_json_bvh_and_model(capture, tmp_path, capsys):
     track = read_track(out / "track.json")
     truth = read_track(capture / "ground_truth" / "joints.json")
     assert track.frames == list(FRAMES) and track.joints == truth.joints
-    error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
-    assert np.all(error < 0.005), error
     record = json.loads((out / "track.json").read_text())
     assert record["tracker"]["method"] == "full" and record["tracker"]["tau_c"] > 0
+    # the true surfaces: every frame fits, within a hundredth of the model's edge (measured
+    # 0.002 edges at 1 cm)
+    error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
+    assert np.all(error < 0.01 * record["tracker"]["model_edge_m"]), error
     for frame in record["frames"]:
-        assert frame["status"] in ("ok", "suspect") and frame["seconds"] >= 0
+        assert frame["status"] == "ok" and frame["converged"] and frame["seconds"] >= 0
         assert {"pose", "energy", "iterations", "rms_m", "converged"} <= frame.keys()
         assert len(frame["pose"]["rotations"]) == 4 and len(frame["pose"]["root"]) == 3
     motion = read_bvh(out / "motion.bvh")
