@@ -165,7 +165,7 @@ def test_forced_recon_change_redoes_every_frame(reference, capture, tmp_path):
     assert read_toml(out / "config.toml")["recon"]["hull"]["voxel"] == 0.05
 
 
-def test_config_file_with_flags_over_it(capture, tmp_path):
+def test_config_file_with_flags_over_it(capture, tmp_path, capsys):
     config = tmp_path / "run.toml"
     tables = {
         "run": {"frames": ":2"},
@@ -182,10 +182,20 @@ def test_config_file_with_flags_over_it(capture, tmp_path):
     assert saved["track"]["fps"] == 50.0 and saved["track"]["tracker"]["method"] == "rho_c"
     assert read_json(out / "meshes" / "000004.json")["voxel"] == 0.04
     assert sorted(p.name for p in (out / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
-    # The saved file is itself a valid --config, and gives the same configuration.
-    assert (
-        main(["run", str(capture), str(out), "--config", str(out / "config.toml"), "--quiet"]) == 0
-    )
+    # The saved file is itself a valid --config, and gives the same configuration: here it
+    # redoes nothing, and a new OUT made from it alone records the same tables and meshes.
+    saved_file = str(out / "config.toml")
+    meshes = snapshot(out / "meshes")
+    capsys.readouterr()
+    assert main(["run", str(capture), str(out), "--config", saved_file, "--quiet"]) == 0
+    said = capsys.readouterr().out
+    assert "0 reconstructed, 2 kept" in said and "track        kept" in said
+    assert snapshot(out / "meshes") == meshes
+    again = tmp_path / "again"
+    assert main(["run", str(capture), str(again), "--config", saved_file, "--quiet"]) == 0
+    assert read_toml(again / "config.toml") == saved
+    assert read_json(again / "meshes" / "000004.json")["voxel"] == 0.04
+    assert sorted(p.name for p in (again / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
 
 
 def frame_files(out: Path, frame: str) -> dict[str, tuple[int, int, str]]:
