@@ -379,7 +379,7 @@ CASES = [
         "NaN",
     ),
     _case(
-        "negative-focal-length",
+        "easymocap-negative-focal",
         INFO,
         _calibration_value("K_cam02", lambda K: K * [[-1], [1], [1]]),
         "{cap}/intri.yml",

@@ -187,12 +187,13 @@ def test_config_file_with_flags_over_it(capture, tmp_path, capsys):
     saved_file = str(out / "config.toml")
     meshes = snapshot(out / "meshes")
     capsys.readouterr()
-    assert main(["run", str(capture), str(out), "--config", saved_file, "--quiet"]) == 0
+    again_argv = ["--config", saved_file, "--workers", "1", "--quiet"]
+    assert main(["run", str(capture), str(out), *again_argv]) == 0
     said = capsys.readouterr().out
     assert "0 reconstructed, 2 kept" in said and "track        kept" in said
     assert snapshot(out / "meshes") == meshes
     again = tmp_path / "again"
-    assert main(["run", str(capture), str(again), "--config", saved_file, "--quiet"]) == 0
+    assert main(["run", str(capture), str(again), *again_argv]) == 0
     assert read_toml(again / "config.toml") == saved
     assert read_json(again / "meshes" / "000004.json")["voxel"] == 0.04
     assert sorted(p.name for p in (again / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
