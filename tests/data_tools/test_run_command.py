@@ -14,6 +14,7 @@ import pytest
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
 from data_tools.files.toml import dumps, read_toml
+from data_tools.reconstruction.files import frame_complete
 
 # Six frames at 3 cm: about half a second each, long enough to kill a run between frames.
 RUN = ["--voxel", "0.03", "--quiet"]
@@ -164,7 +165,7 @@ def test_forced_recon_change_redoes_every_frame(reference, capture, tmp_path):
     assert read_toml(out / "config.toml")["recon"]["hull"]["voxel"] == 0.05
 
 
-def test_config_file_with_flags_over_it(capture, tmp_path):
+def test_config_file_with_flags_over_it(capture, tmp_path, capsys):
     config = tmp_path / "run.toml"
     tables = {
         "run": {"frames": ":2"},
@@ -181,13 +182,35 @@ def test_config_file_with_flags_over_it(capture, tmp_path):
     assert saved["track"]["fps"] == 50.0 and saved["track"]["tracker"]["method"] == "rho_c"
     assert read_json(out / "meshes" / "000004.json")["voxel"] == 0.04
     assert sorted(p.name for p in (out / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
-    # The saved file is itself a valid --config, and gives the same configuration.
-    assert (
-        main(["run", str(capture), str(out), "--config", str(out / "config.toml"), "--quiet"]) == 0
-    )
+    # The saved file is itself a valid --config, and gives the same configuration: here it
+    # redoes nothing, and a new OUT made from it alone records the same tables and meshes.
+    saved_file = str(out / "config.toml")
+    meshes = snapshot(out / "meshes")
+    capsys.readouterr()
+    again_argv = ["--config", saved_file, "--workers", "1", "--quiet"]
+    assert main(["run", str(capture), str(out), *again_argv]) == 0
+    said = capsys.readouterr().out
+    assert "0 reconstructed, 2 kept" in said and "track        kept" in said
+    assert snapshot(out / "meshes") == meshes
+    again = tmp_path / "again"
+    assert main(["run", str(capture), str(again), *again_argv]) == 0
+    assert read_toml(again / "config.toml") == saved
+    assert read_json(again / "meshes" / "000004.json")["voxel"] == 0.04
+    assert sorted(p.name for p in (again / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
 
 
-def test_sigkill_mid_run_then_rerun_gives_the_uninterrupted_result(capture, reference, tmp_path):
+def frame_files(out: Path, frame: str) -> dict[str, tuple[int, int, str]]:
+    """The files of one frame in OUT/meshes: ``{name: (inode, mtime_ns, sha256)}``."""
+    files = sorted((out / "meshes").glob(f"{frame}.*"))
+    return {
+        p.name: (p.stat().st_ino, p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+        for p in files
+    }
+
+
+def test_sigkill_mid_run_then_rerun_keeps_finished_frames_and_gives_the_same_result(
+    capture, reference, tmp_path, capsys
+):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "data_tools.cli", "run", str(capture), str(out)]
     argv += ["--workers", "1", *RUN]
@@ -204,7 +227,16 @@ def test_sigkill_mid_run_then_rerun_gives_the_uninterrupted_result(capture, refe
         run.wait()
     assert run.returncode == -signal.SIGKILL
     assert len(list((out / "meshes").glob("*.ply"))) < 6 and not (out / "track.json").exists()
+    frames = [f"{f:06d}" for f in range(4, 10)]
+    finished = {f: frame_files(out, f) for f in frames if frame_complete(out, f)}
+    assert 1 <= len(finished) < 6, finished
+    capsys.readouterr()
     assert main(["run", str(capture), str(out), "--workers", "2", *RUN]) == 0
+    said = capsys.readouterr().out
+    kept = len(finished)
+    assert f"{6 - kept} reconstructed, {kept} kept" in said
+    # The frames finished before the kill were reused as they were: same files, not rewritten.
+    assert {f: frame_files(out, f) for f in finished} == finished
     assert_same_results(out, reference)
 
 
