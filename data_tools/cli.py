@@ -1,46 +1,89 @@
-"""The `mvcap` command line: one subcommand per job, one-line errors, no tracebacks."""
+# PYTHON_ARGCOMPLETE_OK
+"""The `mvcap` command line: one subcommand per job, one-line errors, no tracebacks.
+
+Start-up is kept short: only the subcommand being run builds its full parser (whose defaults
+come from its options classes); the others are listed by name and one-line help, which their
+modules hold without importing their stage.
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
+import os
 import sys
 import traceback
 
-from data_tools.commands import (
-    eval,
-    import_middlebury,
-    import_opencv,
-    info,
-    ingest,
-    recon,
-    report,
-    run,
-    synth,
-    track,
-)
 from data_tools.errors import CaptureError
 from recon.errors import ReconError
 from tracking.errors import TrackingError
 
-COMMANDS = (synth, info, import_opencv, import_middlebury, ingest, recon, track, run, eval, report)
+# subcommand -> module in data_tools.commands, in the order `mvcap --help` lists them
+COMMANDS = {
+    "synth": "synth",
+    "info": "info",
+    "import-opencv": "import_opencv",
+    "import-middlebury": "import_middlebury",
+    "ingest": "ingest",
+    "recon": "recon",
+    "track": "track",
+    "run": "run",
+    "eval": "eval",
+    "report": "report",
+}
 USER_ERRORS = (CaptureError, ReconError, TrackingError)
 
 
-def build_parser() -> argparse.ArgumentParser:
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version, looked up only when asked for."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print mvcap's version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            text = version("mvcap")
+        except PackageNotFoundError:
+            text = "unknown (not installed: pip install -e .)"
+        print(f"mvcap {text}")
+        parser.exit()
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; ``command`` (``None``: none) gets its full sub-parser, the others a stub."""
     parser = argparse.ArgumentParser(
         prog="mvcap",
         description="Markerless performance capture: calibrated multi-view video in, "
         "per-frame meshes and a tracked skeleton out.",
     )
+    parser.add_argument("--version", action=_Version)
     parser.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for command in COMMANDS:
-        command.add_parser(subparsers)
+    for name, module_name in COMMANDS.items():
+        module = importlib.import_module(f"data_tools.commands.{module_name}")
+        if name == command:
+            module.add_parser(subparsers)
+        else:
+            subparsers.add_parser(name, help=module.HELP, add_help=False)
     return parser
 
 
+def command_in(argv: list[str]) -> str | None:
+    """The subcommand ``argv`` names: its first word that is not an option of ``mvcap``."""
+    words = [word for word in argv if not word.startswith("-")]
+    return words[0] if words and words[0] in COMMANDS else None
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    completing = "_ARGCOMPLETE" in os.environ
+    words = os.environ.get("COMP_LINE", "").split()[1:] if completing else argv
+    parser = build_parser(command_in(words))
+    if completing:
+        _complete(parser)
+    args = parser.parse_args(argv)
     try:
         return args.run(args)
     except USER_ERRORS as exc:
@@ -60,6 +103,15 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
     return 1
+
+
+def _complete(parser: argparse.ArgumentParser) -> None:
+    """Shell completion through argcomplete (the ``completion`` extra), which exits here."""
+    try:
+        import argcomplete
+    except ImportError:
+        return
+    argcomplete.autocomplete(parser)
 
 
 if __name__ == "__main__":

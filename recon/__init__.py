@@ -1,6 +1,5 @@
-"""mvcap reconstruction: cameras, calibration I/O, visual hull, refinement, photo-consistency."""
+"""mvcap reconstruction: cameras, calibration I/O, visual hull, refinement, photo-consistency.
 
-from recon.camera import Camera
-from recon.errors import CalibrationError, ReconError
-
-__all__ = ["CalibrationError", "Camera", "ReconError"]
+Import the modules themselves (``recon.camera``, ``recon.visual_hull``, ...): this package
+imports nothing, so that a light user (``mvcap --help``, ``recon.errors``) does not load NumPy.
+"""

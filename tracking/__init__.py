@@ -1,23 +1,6 @@
-"""mvcap tracking: articulated skin-bone model fitted by weighted bidirectional ICP."""
+"""mvcap tracking: articulated skin-bone model fitted by weighted bidirectional ICP.
 
-from tracking.errors import SkeletonError, TrackingError
-from tracking.model import SkinBoneModel, build_model
-from tracking.observation import Observation
-from tracking.pose import Pose, PoseSpace
-from tracking.skeleton import Skeleton
-from tracking.tracker import METHODS, TrackedFrame, Tracker, TrackOptions
-
-__all__ = [
-    "METHODS",
-    "Observation",
-    "Pose",
-    "PoseSpace",
-    "Skeleton",
-    "SkeletonError",
-    "SkinBoneModel",
-    "TrackOptions",
-    "TrackedFrame",
-    "Tracker",
-    "TrackingError",
-    "build_model",
-]
+Import the modules themselves (``tracking.tracker``, ``tracking.skeleton``, ...): this package
+imports nothing, so that a light user (``mvcap --help``, ``tracking.errors``) does not load
+Open3D or SciPy.
+"""

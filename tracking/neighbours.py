@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
-import open3d as o3d
 
 
 class NeighbourIndex(Protocol):
@@ -19,6 +18,8 @@ class KnnIndex:
     """A KD-tree over points ``(N, 3) float64`` (``open3d.core.nns``), searched in one batch."""
 
     def __init__(self, points: np.ndarray):
+        import open3d as o3d  # here, not at import: Open3D takes a second to load
+
         self._nns = o3d.core.nns.NearestNeighborSearch(
             o3d.core.Tensor(np.ascontiguousarray(points, dtype=np.float64))
         )
@@ -27,6 +28,8 @@ class KnnIndex:
     def nearest(self, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if len(queries) == 0:
             return np.zeros(0, dtype=np.int64), np.zeros(0)
+        import open3d as o3d
+
         index, squared = self._nns.knn_search(
             o3d.core.Tensor(np.ascontiguousarray(queries, dtype=np.float64)), 1
         )

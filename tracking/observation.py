@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
 
 from tracking.errors import TrackingError
 
@@ -57,6 +56,8 @@ def fitted_normals(points: np.ndarray, normals: np.ndarray, radius: float) -> np
     Returns:
         ``(M, 3) float64`` unit normals.
     """
+    import open3d as o3d  # here, not at import: Open3D takes a second to load
+
     cloud = o3d.t.geometry.PointCloud(o3d.core.Tensor(points))
     cloud.estimate_normals(max_nn=64, radius=radius)
     fitted = cloud.point.normals.numpy().astype(np.float64)

@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from tracking.errors import TrackingError
 from tracking.kinematics import bone_transforms, joint_positions, local_rotations, world_rotations
@@ -105,6 +104,8 @@ class PoseSpace:
         Joint ``j`` turns by the world rotation ``exp(w_j)`` on top of its parent's new
         rotation: ``G'_j = G'_parent G_parent^T exp(w_j) G_j``; leaves keep their local rotation.
         """
+        from scipy.spatial.transform import Rotation  # here: scipy.spatial loads in 0.3 s
+
         delta = np.asarray(delta, dtype=np.float64)
         turn = np.tile(np.eye(3), (self.skeleton.n_joints, 1, 1))
         turn[self.active] = Rotation.from_rotvec(delta[3:].reshape(-1, 3)).as_matrix()
@@ -118,10 +119,14 @@ class PoseSpace:
     def local_rotvecs(self, pose: Pose) -> np.ndarray:
         """``(J, 3)`` rotation vectors (radians) of the joints' rotations relative to the parent
         (the root's relative to the world)."""
+        from scipy.spatial.transform import Rotation  # here: scipy.spatial loads in 0.3 s
+
         return Rotation.from_matrix(local_rotations(self.skeleton, pose.rotations)).as_rotvec()
 
     def from_local_rotvecs(self, root: np.ndarray, rotvecs: np.ndarray) -> Pose:
         """Inverse of :meth:`local_rotvecs`: the pose with root ``(3,)`` and those rotations."""
+        from scipy.spatial.transform import Rotation  # here: scipy.spatial loads in 0.3 s
+
         local = Rotation.from_rotvec(np.asarray(rotvecs, dtype=np.float64)).as_matrix()
         return Pose(np.asarray(root, dtype=np.float64), world_rotations(self.skeleton, local))
 
@@ -145,6 +150,8 @@ class PoseSpace:
         data and wanders from frame to frame, and mixing it in turns the swing the wrong way
         (paper-cg t15 was predicted 37 cm off).
         """
+        from scipy.spatial.transform import Rotation  # here: scipy.spatial loads in 0.3 s
+
         moves = np.tile(np.eye(3), (len(a.rotations), 1, 1))
         rest = self.skeleton.positions
         for j in self.active:
@@ -171,10 +178,9 @@ class PoseSpace:
 
 
 def _swing(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The smallest rotation ``(3, 3)`` that turns direction ``a`` ``(3,)`` into ``b``."""
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    cross = np.cross(a, b)
-    sine = np.linalg.norm(cross)
-    if sine < 1e-12:
-        return np.eye(3)
-    return Rotation.from_rotvec(np.arctan2(sine, a @ b) * cross / sine).as_matrix()
+    """The smallest rotation ``(3, 3)`` that turns direction ``a`` ``(3,)`` into ``b``; for
+    opposite directions a half turn about an axis perpendicular to both."""
+    from scipy.spatial.transform import Rotation
+
+    rotation, _ = Rotation.align_vectors(np.atleast_2d(b), np.atleast_2d(a))
+    return rotation.as_matrix()

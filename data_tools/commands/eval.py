@@ -11,7 +11,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_tools.commands.flags import named_by_flags
-from data_tools.evaluation.measures import SurfaceOptions
+from data_tools.evaluation.options import SurfaceOptions
+
+HELP = "score a run against ground truth; compare the four trackers"
 
 
 def add_parser(subparsers) -> None:
@@ -20,7 +22,7 @@ def add_parser(subparsers) -> None:
     defaults = SurfaceOptions()
     p = subparsers.add_parser(
         "eval",
-        help="score a run against ground truth; compare the four trackers",
+        help=HELP,
         description="Score OUT (meshes/ from `mvcap recon`, track.json from `mvcap track`) "
         "against CAPTURE/ground_truth: joint errors (cm), reconstruction accuracy and "
         "completeness, ZNCC as a detector of wrong surface, timings. Writes OUT/eval.json and "

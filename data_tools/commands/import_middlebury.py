@@ -6,11 +6,13 @@ from pathlib import Path
 
 from data_tools.errors import CaptureError
 
+HELP = "lay out a Middlebury ring (e.g. dinoSparseRing) as a capture"
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "import-middlebury",
-        help="lay out a Middlebury ring (e.g. dinoSparseRing) as a capture",
+        help=HELP,
         description="Make a one-frame capture (images/, masks/ from a grey threshold, "
         "calibration/ as COLMAP text) from a Middlebury ring folder holding one *_par.txt and "
         "its PNG views. Then run `mvcap recon OUT OUT_RECON`.",

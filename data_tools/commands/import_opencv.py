@@ -4,14 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from data_tools.ingest.import_opencv import ImportOptions
+from data_tools.ingest.options import ImportOptions
+
+HELP = "lay out a capture from video folders with OpenCV calibrations"
 
 
 def add_parser(subparsers) -> None:
     defaults = ImportOptions()
     p = subparsers.add_parser(
         "import-opencv",
-        help="lay out a capture from video folders with OpenCV calibrations",
+        help=HELP,
         description="Make a capture (calibration/ as COLMAP text in metres, videos/, background/) "
         "from SRC/<cam>/ folders, each with a take video, optionally a background video, and an "
         "OpenCV FileStorage calibration (camera_matrix, distortion_coefficients, rotation_vectors, "

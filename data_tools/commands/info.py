@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+HELP = "validate a capture and summarise it"
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "info",
-        help="validate a capture and summarise it",
+        help=HELP,
         description="Load and validate a capture directory (calibration, images, masks, skeleton) "
         "and print cameras, frames, resolution, calibration source and skeleton.",
     )

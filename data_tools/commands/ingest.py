@@ -5,14 +5,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_tools.errors import CaptureError
-from data_tools.ingest.masks import MaskOptions
+
+HELP = "decode videos/ into images/ and make masks/"
 
 
 def add_parser(subparsers) -> None:
+    from data_tools.ingest.masks import MaskOptions
+
     masks = MaskOptions()
     p = subparsers.add_parser(
         "ingest",
-        help="decode videos/ into images/ and make masks/",
+        help=HELP,
         description="Decode CAPTURE/videos/<cam>.* into images/<cam>/<frame>.png (frame = "
         "capture frame number) and make masks/ by background subtraction against "
         "background/<cam>.png or a background video. Existing files are kept, so an "
@@ -48,6 +51,7 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from data_tools.ingest.frames import IngestOptions, ingest
+    from data_tools.ingest.masks import MaskOptions
     from data_tools.ingest.sources import parse_offsets
 
     if args.stride < 1 or args.start < 0:

@@ -7,11 +7,13 @@ from pathlib import Path
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.workers import add_worker_flags, execution
 
+HELP = "reconstruct a mesh per frame (visual hull, refinement, ZNCC)"
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "recon",
-        help="reconstruct a mesh per frame (visual hull, refinement, ZNCC)",
+        help=HELP,
         description="Reconstruct every selected frame of CAPTURE into OUT/meshes/<frame>.ply "
         "(vertex normals, zncc, n_views) with <frame>.vis.npz (camera names and the vertex x "
         "camera visibility) and <frame>.json (timings). Frames already complete in OUT are "

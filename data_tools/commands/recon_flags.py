@@ -6,13 +6,14 @@ from dataclasses import replace
 
 from data_tools.commands.flags import given, named_by_flags
 from data_tools.errors import CaptureError
-from data_tools.reconstruction.options import ReconOptions
 
 
 def add_recon_flags(p) -> None:
     """The reconstruction flags of `mvcap recon` and `mvcap run`; each is ``None`` when not
     given, so that :func:`recon_options` keeps the base value."""
-    defaults = ReconOptions().hull
+    from recon.visual_hull import HullOptions
+
+    defaults = HullOptions()
     p.add_argument(
         "--voxel",
         help="voxel size in metres, or auto: 3 pixels of the median camera footprint "
@@ -29,6 +30,8 @@ def add_recon_flags(p) -> None:
 
 def recon_options(args, base=None):
     """``base`` (default: the defaults) with the flags of :func:`add_recon_flags` applied."""
+    from data_tools.reconstruction.options import ReconOptions
+
     base = base or ReconOptions()
     voxel = None if args.voxel is None else _voxel(args.voxel)
     with named_by_flags():

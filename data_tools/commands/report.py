@@ -7,12 +7,14 @@ from pathlib import Path
 from data_tools.errors import CaptureError
 from data_tools.report.options import ReportOptions
 
+HELP = "write an HTML report of a run (errors, timings, meshes, skeletons, calibration)"
+
 
 def add_parser(subparsers) -> None:
     defaults = ReportOptions()
     p = subparsers.add_parser(
         "report",
-        help="write an HTML report of a run (errors, timings, meshes, skeletons, calibration)",
+        help=HELP,
         description="Write OUT/report/index.html with its PNG figures beside it: joint errors "
         "and reconstruction scores (from OUT/eval.json, see `mvcap eval`), seconds per stage, "
         "meshes coloured by ZNCC, the skeleton over the images, the mesh re-projected onto the "

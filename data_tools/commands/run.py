@@ -10,11 +10,13 @@ from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.track_flags import add_track_flags, track_settings
 from data_tools.commands.workers import add_worker_flags, execution
 
+HELP = "reconstruct every frame (on a Dask cluster), then track; resumable"
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "run",
-        help="reconstruct every frame (on a Dask cluster), then track; resumable",
+        help=HELP,
         description="Reconstruct the selected frames of CAPTURE into OUT/meshes (in parallel: "
         "a local Dask cluster, --scheduler, or --workers 1 in this process), then track them "
         "into OUT/track.json, OUT/motion.bvh and OUT/model/. The resolved configuration is "

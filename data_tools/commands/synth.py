@@ -8,6 +8,8 @@ from pathlib import Path
 
 from data_tools.synth.registry import SCENES
 
+HELP = "render a synthetic capture with ground truth"
+
 
 def add_parser(subparsers) -> None:
     common = argparse.ArgumentParser(add_help=False)
@@ -19,7 +21,7 @@ def add_parser(subparsers) -> None:
     common.add_argument("--quiet", action="store_true", help="print only the summary")
     p = subparsers.add_parser(
         "synth",
-        help="render a synthetic capture with ground truth",
+        help=HELP,
         description="Render a synthetic capture (images, exact masks, COLMAP calibration, "
         "skeleton.json, ground_truth/) headless with Open3D ray casting.",
     )

@@ -7,11 +7,13 @@ from pathlib import Path
 
 from data_tools.commands.track_flags import add_track_flags, track_settings
 
+HELP = "track the skeleton through the reconstructed meshes"
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "track",
-        help="track the skeleton through the reconstructed meshes",
+        help=HELP,
         description="Build the skin-bone model from the first frame's mesh and skeleton.json, "
         "then fit it to each frame in turn (weighted bidirectional ICP, Levenberg-Marquardt). "
         "Writes OUT/track.json, OUT/motion.bvh and OUT/model/.",

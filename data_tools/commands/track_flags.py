@@ -5,10 +5,6 @@ from __future__ import annotations
 from dataclasses import replace
 
 from data_tools.commands.flags import given, named_by_flags
-from data_tools.track.settings import TrackSettings
-from tracking.solver import ConvergenceCriteria
-from tracking.terms.data import METRICS
-from tracking.tracker import METHODS, PREDICTIONS
 
 METHOD_HELP = "icp: all weights 1; rho_c: contact only; rho_p: reliability only; full: both"
 
@@ -16,6 +12,10 @@ METHOD_HELP = "icp: all weights 1; rho_c: contact only; rho_p: reliability only;
 def add_track_flags(p) -> None:
     """The tracking flags of `mvcap track` and `mvcap run`; each is ``None`` when not given,
     so that :func:`track_settings` keeps the base value."""
+    from data_tools.track.settings import TrackSettings
+    from tracking.terms.data import METRICS
+    from tracking.tracker import METHODS, PREDICTIONS
+
     defaults = TrackSettings()
     tracker = defaults.tracker
     p.add_argument(
@@ -65,6 +65,9 @@ def add_track_flags(p) -> None:
 
 def track_settings(args, base=None):
     """``base`` (default: the defaults) with the flags of :func:`add_track_flags` applied."""
+    from data_tools.track.settings import TrackSettings
+    from tracking.solver import ConvergenceCriteria
+
     base = base or TrackSettings()
     tracker = base.tracker
     with named_by_flags():

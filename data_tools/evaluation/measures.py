@@ -10,36 +10,10 @@ import numpy as np
 from scipy.stats import rankdata
 
 from data_tools.errors import CaptureError
+from data_tools.evaluation.options import SurfaceOptions
 from data_tools.files.track import Track
 from recon.mesh import Mesh
 from recon.metrics import distance_to_mesh, sample_surface
-
-
-@dataclass(frozen=True)
-class SurfaceOptions:
-    """How a reconstructed mesh is scored against the true surface.
-
-    Attributes:
-        complete_within: a true-surface point counts as reconstructed when the reconstruction
-            passes within this distance, metres (default 0.01: the paper's mesh resolution).
-        wrong_beyond: a reconstructed vertex counts as wrong (phantom volume, misplaced
-            surface) farther than this from the true surface, metres (default 0.02); these are
-            the positives that -ZNCC is scored on.
-        spacing: spacing of the points sampled on the true surface for completeness, metres
-            (default 0.005, well below ``complete_within``).
-        seed: seed of that sampling, so that scores repeat exactly.
-    """
-
-    complete_within: float = 0.01
-    wrong_beyond: float = 0.02
-    spacing: float = 0.005
-    seed: int = 0
-
-    def __post_init__(self):
-        for name in ("complete_within", "wrong_beyond", "spacing"):
-            value = getattr(self, name)
-            if not 0 < value < 10:
-                raise CaptureError(f"{name} {value}: expected a distance in metres, e.g. 0.01")
 
 
 @dataclass(frozen=True)

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import os
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 from data_tools.errors import CaptureError
+from data_tools.ingest.options import ImportOptions
 from data_tools.ingest.video import find_video, video_info
 from recon.calibration import read_opencv_xml, write_colmap_text
 from recon.errors import CalibrationError
@@ -20,29 +20,14 @@ from recon.errors import CalibrationError
 UNITS_PER_METRE = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 
 
-@dataclass(frozen=True)
-class ImportOptions:
-    """Attributes:
-    calibration: path of each camera's xml relative to the source, ``{cam}`` for its name.
-    video, background: file stems of the take and of the empty-scene video in each folder.
-    units: unit of the calibration's translations (``mm`` for board squares in millimetres).
-    link: symlink the videos instead of copying them.
-    """
-
-    calibration: str = "{cam}/config.xml"
-    video: str = "video"
-    background: str = "background"
-    units: str = "mm"
-    link: bool = False
-
-
-def import_opencv(src: Path, out: Path, options: ImportOptions = ImportOptions()) -> list[str]:
+def import_opencv(src: Path, out: Path, options: ImportOptions | None = None) -> list[str]:
     """Write ``out/calibration`` (COLMAP text, metres), ``out/videos``, ``out/background``.
 
     ``out`` must be new or empty (see :func:`data_tools.files.atomic.replaced_folder`).
     Returns the camera names: the sub-folders of ``src`` holding a ``<video>.*`` file.
     """
     src, out = Path(src), Path(out)
+    options = options or ImportOptions()
     if options.units not in UNITS_PER_METRE:
         raise CaptureError(f"--units {options.units!r}: use one of {', '.join(UNITS_PER_METRE)}")
     if not src.is_dir():

@@ -4,7 +4,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from data_tools.report.zncc_meshes import RenderOptions
+
+@dataclass(frozen=True)
+class RenderOptions:
+    """How meshes are ray cast.
+
+    Attributes:
+        size: image width and height in pixels before cropping to the mesh (default 640x640).
+        fov: vertical field of view, degrees (default 30).
+        ambient: share of the light that does not depend on the surface's slope (default 0.35).
+        elevation: degrees above (first view) and below (second view) the plane the cameras
+            surround (default 40).
+    """
+
+    size: tuple[int, int] = (640, 640)
+    fov: float = 30.0
+    ambient: float = 0.35
+    elevation: float = 40.0
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from data_tools.evaluation.measures import SurfaceOptions
+from data_tools.evaluation.options import SurfaceOptions
 from data_tools.report import camera_layout, reprojection, skeleton_overlay, zncc_meshes
 from data_tools.report.choose import (
     error_note,

@@ -15,6 +15,7 @@ from matplotlib.colors import Normalize
 from matplotlib.patches import Patch
 
 from data_tools.evaluation.measures import views_of
+from data_tools.report.options import RenderOptions
 from data_tools.report.style import new_figure, save
 from recon.camera import Camera
 from recon.mesh import Mesh
@@ -32,24 +33,6 @@ class View:
 
     name: str
     direction: np.ndarray
-
-
-@dataclass(frozen=True)
-class RenderOptions:
-    """How meshes are ray cast.
-
-    Attributes:
-        size: image width and height in pixels before cropping to the mesh (default 640x640).
-        fov: vertical field of view, degrees (default 30).
-        ambient: share of the light that does not depend on the surface's slope (default 0.35).
-        elevation: degrees above (first view) and below (second view) the plane the cameras
-            surround (default 40).
-    """
-
-    size: tuple[int, int] = (640, 640)
-    fov: float = 30.0
-    ambient: float = 0.35
-    elevation: float = 40.0
 
 
 def broadside(points: np.ndarray) -> np.ndarray:

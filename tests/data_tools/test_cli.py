@@ -69,3 +69,43 @@ def test_synth_never_overwrites_without_force(tmp_path, capsys):
     assert main([*args, "--force"]) == 0
     assert not (out / "precious.txt").exists() and (out / "skeleton.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cap"]  # no partial or old copies
+
+
+_IMPORTS_AFTER_HELP = """
+import sys
+from data_tools.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+print(" ".join(sorted(sys.modules)))
+"""
+
+
+@pytest.mark.parametrize(
+    "args, heavy",
+    [
+        (["--help"], ("numpy", "open3d", "scipy", "cv2", "matplotlib")),
+        (["--version"], ("numpy", "open3d", "scipy")),
+        (["report", "--help"], ("numpy", "open3d", "matplotlib")),
+        (["recon", "--help"], ("open3d", "scipy", "maxflow", "matplotlib")),
+        (["track", "--help"], ("open3d", "scipy.spatial", "matplotlib")),
+        (["run", "--help"], ("open3d", "scipy.spatial", "matplotlib", "dask")),
+        (["eval", "--help"], ("open3d", "scipy.stats", "matplotlib")),
+    ],
+)
+def test_help_loads_no_stage(args, heavy):
+    """`mvcap --help` and `mvcap CMD --help` import only what the flags' defaults need: the
+    start-up time (bench/cli_startup.py) follows from what is imported."""
+    code = _IMPORTS_AFTER_HELP
+    result = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120
+    )
+    loaded = set(result.stdout.split())
+    assert loaded, result.stderr
+    assert not [name for name in heavy if name in loaded]
+
+
+def test_version_names_the_distribution():
+    result = _run("--version")
+    assert result.returncode == 0 and result.stdout.startswith("mvcap ")

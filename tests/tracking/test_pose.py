@@ -121,3 +121,19 @@ def test_interpolation_swings_each_bone_halfway_and_keeps_the_bones(space):
     angle = lambda u, v: np.arccos(np.clip(np.einsum("ij,ij->i", u, v), -1, 1))  # noqa: E731
     first, second = angle(directions[0], directions[1]), angle(directions[1], directions[2])
     assert np.allclose(first[single], second[single], atol=1e-6)
+
+
+@pytest.mark.parametrize("axis", [[0, 0, 1], [0, 1, 0], [0, 1, 1]])
+def test_interpolation_turns_a_bone_that_comes_to_point_the_other_way(axis):
+    """A half turn of a single-child bone: the swing between opposite directions is a half
+    turn, not the identity (which left the bone where it was)."""
+    chain = Skeleton(("a", "b", "c"), [-1, 0, 1], [[0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    space = PoseSpace(chain)
+    rest = space.rest()
+    half_turn = Rotation.from_rotvec(np.pi * np.array(axis) / np.linalg.norm(axis)).as_matrix()
+    flipped = type(rest)(rest.root, np.stack([half_turn] * 3))
+    assert np.allclose(space.joints(space.interpolate(rest, flipped, 1.0)), space.joints(flipped))
+    mid = space.joints(space.interpolate(rest, flipped, 0.5))
+    bone = mid[1] - mid[0]
+    assert np.linalg.norm(bone) == pytest.approx(1.0)
+    assert bone[0] == pytest.approx(0.0, abs=1e-9)  # a quarter turn: across the x axis
