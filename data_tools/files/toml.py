@@ -8,7 +8,6 @@ one-line error naming the key, not a silent default.
 from __future__ import annotations
 
 import dataclasses
-import math
 import types
 import typing
 from pathlib import Path
@@ -87,34 +86,14 @@ def read_toml(path: Path) -> dict:
 
 
 def dumps(data: dict) -> str:
-    """TOML text of nested dicts whose leaves are scalars or lists of scalars."""
-    lines: list[str] = []
-    _dump_table(data, [], lines)
-    return "\n".join(lines).lstrip("\n") + "\n"
+    """TOML text of nested dicts whose leaves are scalars or lists of scalars (tomli-w: strings
+    with newlines, NaN and keys that need quotes come out as TOML that reads back the same)."""
+    import tomli_w
 
-
-def _dump_table(table: dict, path: list[str], lines: list[str]) -> None:
-    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
-    if path and (scalars or not table):
-        lines += ["", f"[{'.'.join(path)}]"]
-    lines += [f"{key} = {_value(value)}" for key, value in scalars.items()]
-    for key, value in table.items():
-        if isinstance(value, dict):
-            _dump_table(value, [*path, key], lines)
-
-
-def _value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_value(v) for v in value) + "]"
-    raise CaptureError(f"cannot write {value!r} to TOML")
+    try:
+        return tomli_w.dumps(data)
+    except TypeError as exc:
+        raise CaptureError(f"cannot write to TOML: {exc}") from None
 
 
 def _table_type(hint):

@@ -1,5 +1,6 @@
 """TOML configuration: round trips, and one-line errors for every kind of bad value."""
 
+import math
 from dataclasses import replace
 
 import pytest
@@ -34,6 +35,33 @@ def test_round_trip_through_toml_text(config, tmp_path):
     path = tmp_path / "run.toml"
     path.write_text(dumps(to_dict(config)))
     assert from_dict(RunConfig, read_toml(path)) == config
+
+
+@pytest.mark.parametrize(
+    "value",
+    [
+        "two\nlines",
+        'quote " and \\ backslash',
+        "tab\there",
+        "ünïcødé ✓",
+        float("inf"),
+        -0.0,
+        1e-320,
+    ],
+)
+def test_awkward_values_and_keys_read_back_as_written(value, tmp_path):
+    """Strings with newlines, quotes and non-ASCII text, infinities and subnormals, and keys
+    with spaces or dots: what tomllib reads from the text is what was written."""
+    data = {"run": {"logs": value, "key with spaces": [value], "a.b": {"c d": value}}}
+    path = tmp_path / "x.toml"
+    path.write_text(dumps(data), encoding="utf-8")
+    assert read_toml(path) == data
+
+
+def test_nan_is_written_as_nan(tmp_path):
+    path = tmp_path / "x.toml"
+    path.write_text(dumps({"t": {"v": float("nan")}}))
+    assert math.isnan(read_toml(path)["t"]["v"])
 
 
 def test_missing_keys_keep_defaults_and_ints_become_floats(tmp_path):
