@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from data_tools.capture.timing import DEFAULT_FPS, read_fps
 from data_tools.errors import CaptureError
 from data_tools.files.skeleton import read_skeleton
 from recon.calibration import read_colmap, read_easymocap
@@ -32,6 +33,8 @@ class Capture:
         frames: frame ids (zero-padded integers as strings), in time order.
         calibration_source: ``"colmap"`` or ``"easymocap"``.
         skeleton: the skeleton at the first frame, or ``None`` without ``skeleton.json``.
+        declared_fps: frame numbers per second from ``capture.json``, ``None`` without one
+            (:mod:`data_tools.capture.timing`); :attr:`fps` gives the rate to use.
     """
 
     root: Path
@@ -41,6 +44,12 @@ class Capture:
     skeleton: Skeleton | None
     image_paths: dict[str, dict[str, Path]]
     mask_paths: dict[str, dict[str, Path]] | None
+    declared_fps: float | None = None
+
+    @property
+    def fps(self) -> float:
+        """Frame numbers per second: the declared rate, else the default 25."""
+        return DEFAULT_FPS if self.declared_fps is None else self.declared_fps
 
     @property
     def camera_names(self) -> list[str]:
@@ -114,7 +123,10 @@ def load_capture(root: Path) -> Capture:
         for frame in (frames[0], frames[-1]):
             _check_header(image_paths[cam.name][frame], cam)
     skeleton = read_skeleton(root / "skeleton.json") if (root / "skeleton.json").exists() else None
-    return Capture(root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths)
+    fps = read_fps(root)
+    return Capture(
+        root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths, fps
+    )
 
 
 def load_calibration(

@@ -21,6 +21,7 @@ def capture_summary(capture: Capture) -> str:
         f"camera ring  {spread.min():.2f}-{spread.max():.2f} m from the rig centre, "
         f"heights {centres[:, 2].min():.2f}-{centres[:, 2].max():.2f} m",
         f"frames       {len(capture.frames)} ({capture.frames[0]} .. {capture.frames[-1]})",
+        f"frame rate   {_rate(capture)}",
         f"masks        {'yes' if capture.has_masks else 'no (run mvcap ingest)'}",
     ]
     sk = capture.skeleton
@@ -36,6 +37,15 @@ def capture_summary(capture: Capture) -> str:
         )
     lines.append(f"ground truth {'yes' if capture.ground_truth else 'no'}")
     return "\n".join(lines)
+
+
+def _rate(capture: Capture) -> str:
+    """The frame rate and where it comes from; frames every k numbers are fps / k per second."""
+    numbers = np.array([int(f) for f in capture.frames])
+    step = int(np.median(np.diff(numbers))) if len(numbers) > 1 else 1
+    source = "capture.json" if capture.declared_fps is not None else "default: no capture.json"
+    every = f", frames every {step} numbers: {capture.fps / step:g} per second" if step > 1 else ""
+    return f"{capture.fps:g} frame numbers per second ({source}){every}"
 
 
 def _names(names: list[str], shown: int = 6) -> str:

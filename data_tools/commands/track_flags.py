@@ -12,7 +12,7 @@ METHOD_HELP = "icp: all weights 1; rho_c: contact only; rho_p: reliability only;
 def add_track_flags(p) -> None:
     """The tracking flags of `mvcap track` and `mvcap run`; each is ``None`` when not given,
     so that :func:`track_settings` keeps the base value."""
-    from data_tools.track.settings import TrackSettings
+    from data_tools.track.settings import BVH_UNITS, BVH_UP, TrackSettings
     from tracking.terms.data import METRICS
     from tracking.tracker import METHODS, PREDICTIONS
 
@@ -60,7 +60,17 @@ def add_track_flags(p) -> None:
         help="most correspondence updates per frame and level (default 30 for point-to-plane, "
         "100 for point-to-point)",
     )
-    p.add_argument("--fps", type=float, help=f"frame rate in motion.bvh (default {defaults.fps:g})")
+    p.add_argument(
+        "--fps",
+        type=float,
+        help="frame numbers per second for the outputs' timing (default: the capture's, "
+        "CAPTURE/capture.json, which `mvcap ingest` writes from the videos; else 25)",
+    )
+    p.add_argument("--bvh-up", choices=BVH_UP, help=f"motion.bvh's up axis ({defaults.bvh_up})")
+    p.add_argument("--bvh-units", choices=BVH_UNITS, help=f"its unit ({defaults.bvh_units})")
+    p.add_argument(
+        "--no-glb-zncc", action="store_true", default=None, help="no ZNCC colours in motion.glb"
+    )
 
 
 def track_settings(args, base=None):
@@ -81,4 +91,6 @@ def track_settings(args, base=None):
             criteria = replace(criteria, max_iteration=args.max_iterations)
             tracker = replace(tracker, criteria=criteria)
         own = {"alpha_c": args.alpha_c, "tau_c": args.tau_c, "fps": args.fps}
+        own |= {"bvh_up": args.bvh_up, "bvh_units": args.bvh_units}
+        own["glb_zncc"] = None if args.no_glb_zncc is None else not args.no_glb_zncc
         return replace(base, tracker=tracker, **given(own))

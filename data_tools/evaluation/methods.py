@@ -50,5 +50,5 @@ def run_methods(
             continue
         settings = TrackSettings(tracker=TrackOptions(method=name))
         tracker = track_sequence(skeleton, folder, frames, settings)
-        write_outputs(target, tracker, frames, settings.fps)
+        write_outputs(target, tracker, frames, settings, capture.fps, folder)
         say(f"eval: method {name}: {track_summary(tracker, frames, target).splitlines()[0]}")

@@ -8,17 +8,23 @@ so no rotation) as its parent's ``End Site``. A leaf that has siblings cannot be
 End Site, so it is written as a ``JOINT`` with zero rotation whose End Site lies a quarter of its
 bone further on. ``MOTION`` holds one line per frame.
 
-Units and conventions: metres, mvcap's world axes (right-handed, +Z up: in Blender's importer
-choose Forward ``Y``, Up ``Z``); angles in degrees; a joint's rotation is its rotation relative to
-its parent, as intrinsic Z-X-Y Euler angles (``R = Rz(z) Rx(x) Ry(y)``, the channel order).
-:func:`read_bvh` reads such files back (any channel order, translations on any joint) and gives
-every node's world rotation and position per frame.
+Units and axes are those of the positions given (the tracking step converts with
+:func:`data_tools.files.motion.in_axes`); angles in degrees; a joint's rotation is its rotation
+relative to its parent, as intrinsic Z-X-Y Euler angles (``R = Rz(z) Rx(x) Ry(y)``, the channel
+order). :func:`read_bvh` reads such files back (any channel order, translations on any joint)
+and gives every node's world rotation and position per frame.
+
+Joint names: a BVH name is one ASCII word, so every character outside ``A-Z a-z 0-9 _ . - ~`` is
+written as ``%XX`` per UTF-8 byte (``left arm`` as ``left%20arm``, ``é`` as ``%C3%A9``), which
+:func:`read_bvh` decodes: names survive the round trip exactly, and tools that show the file's
+names show a readable ASCII word.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import quote, unquote
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -60,6 +66,11 @@ def write_bvh(
     write_text(path, "\n".join(lines) + "\n", encoding="ascii")
 
 
+def bvh_name(name: str) -> str:
+    """``name`` as one ASCII word: UTF-8 bytes outside ``A-Za-z0-9_.-~`` as ``%XX``."""
+    return quote(name, safe="")
+
+
 def _children(skeleton: Skeleton) -> list[list[int]]:
     children = [[] for _ in skeleton.names]
     for j, parent in enumerate(skeleton.parents):
@@ -98,10 +109,10 @@ def _hierarchy(skeleton: Skeleton, channelled: list[int]) -> list[str]:
     def write(j: int, indent: str) -> None:
         parent = skeleton.parents[j]
         if parent < 0:
-            lines.extend([f"ROOT {skeleton.names[j]}", "{", f"  {offset([0, 0, 0])}"])
+            lines.extend([f"ROOT {bvh_name(skeleton.names[j])}", "{", f"  {offset([0, 0, 0])}"])
             channels = [*POSITION_CHANNELS, *ROTATION_CHANNELS]
         else:
-            lines.extend([f"{indent}JOINT {skeleton.names[j]}", f"{indent}{{"])
+            lines.extend([f"{indent}JOINT {bvh_name(skeleton.names[j])}", f"{indent}{{"])
             lines.append(f"{indent}  {offset(rest[j] - rest[parent])}")
             channels = list(ROTATION_CHANNELS)
         lines.append(f"{indent}  CHANNELS {len(channels)} {' '.join(channels)}")
@@ -123,7 +134,8 @@ class BvhMotion:
     """A BVH file read back.
 
     Attributes:
-        names: node names, hierarchy order; an End Site is named ``"<parent> End Site"``.
+        names: node names (``%XX`` decoded), hierarchy order; an End Site is named
+            ``"<parent> End Site"``.
         parents: ``(N,)`` parent node index, -1 for the root.
         frame_time: seconds per frame.
         positions: ``(T, N, 3)`` world position of every node per frame (file units).
@@ -163,7 +175,7 @@ def _parse(tokens: list[str]) -> BvhMotion:
         word = tokens[pos]
         if word in ("ROOT", "JOINT") or (word == "End" and tokens[pos + 1] == "Site"):
             end = word == "End"
-            names.append(f"{names[stack[-1]]} End Site" if end else tokens[pos + 1])
+            names.append(f"{names[stack[-1]]} End Site" if end else unquote(tokens[pos + 1]))
             parents.append(stack[-1] if stack else -1)
             channels.append([])
             pos += 2

@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 
 from data_tools.capture.load import IMAGE_SUFFIXES, load_calibration, load_capture
+from data_tools.capture.timing import CAPTURE_INFO, write_fps
 from data_tools.errors import CaptureError
 from data_tools.files.images import write_image
 from data_tools.ingest.background import (
@@ -87,6 +88,7 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         f"ingest: {len(sources)} cameras, frames {frames.start}..{frames.stop - 1} step "
         f"{frames.step} ({len(frames)} frames)"
     )
+    _declare_rate(root, sources, log)
     backgrounds, shifts = zip(*(_aligned_background(source, frames) for source in sources))
     for source, (dx, dy) in zip(sources, shifts):
         log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
@@ -101,6 +103,21 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         CameraReport(s.name, len(todo), len(frames) - len(todo), tuple(shift), n)
         for s, shift, n in zip(sources, shifts, noise)
     ]
+
+
+def _declare_rate(root: Path, sources: list[CameraSource], log) -> None:
+    """capture.json's frame rate from the videos' containers (frame ids are video frame
+    numbers, so a --stride spaces them and needs no correction here)."""
+    rates = np.array([s.video.fps for s in sources])
+    if not np.all(np.isfinite(rates) & (rates > 0)):
+        log("ingest: a video declares no frame rate: capture.json not written (25 fps assumed)")
+        return
+    fps = float(np.median(rates))
+    if np.ptp(rates) > 0.01 * fps:
+        listed = ", ".join(f"{s.name} {s.video.fps:g}" for s in sources)
+        log(f"ingest: the videos' frame rates differ ({listed}): {fps:g} fps declared")
+    write_fps(root, fps)
+    log(f"ingest: {fps:g} frames per second ({root / CAPTURE_INFO})")
 
 
 def _aligned_background(source: CameraSource, frames: range) -> tuple[Background, np.ndarray]:

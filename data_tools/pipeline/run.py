@@ -163,9 +163,12 @@ def track_capture(
         raise CaptureError(
             f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
         )
-    fingerprint = track_fingerprint(meshes, skeleton, frames, settings)
+    fps = settings.frame_rate(capture.fps)
+    fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps)
     with locked(out):
-        lines = track_step(out, skeleton, meshes, frames, settings, fingerprint, on_frame=on_frame)
+        lines = track_step(
+            out, skeleton, meshes, frames, settings, fps, fingerprint, on_frame=on_frame
+        )
     return "\n".join(lines)
 
 
@@ -238,7 +241,8 @@ def _track(
     """The tracking step of a run, with progress bars, unless its outputs are current; returns
     its summary lines."""
     folder = out / MESHES
-    fingerprint = track_fingerprint(folder, plan.skeleton, plan.frames, settings)
+    fps = settings.frame_rate(plan.capture.fps)
+    fingerprint = track_fingerprint(folder, plan.skeleton, plan.frames, settings, fps)
     if is_current(out, plan.frames, fingerprint):
         line = f"track        kept {out / 'track.json'} (its inputs are unchanged)"
         log.line(line)
@@ -259,6 +263,7 @@ def _track(
             folder,
             plan.frames,
             settings,
+            fps,
             fingerprint,
             on_frame=on_frame,
             on_fit=lambda result: iterations_bar.update(result.iterations),

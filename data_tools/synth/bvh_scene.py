@@ -95,6 +95,7 @@ def make_bvh_scene(
             "contacts": contacts,
             "contact_frames": [t for t, f in zip(frames, frame_ids) if contacts[f]],
         },
+        fps=capture_fps(motion, 1),  # the frame ids are clip frame numbers
     )
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from data_tools.capture.timing import write_fps
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import write_skeleton
@@ -28,6 +29,8 @@ class SynthScene:
         non_adjacent: bone pairs whose gap is reported per frame (contact between body parts
             that are not joined).
         notes: what the scene is designed to show (e.g. the frames meant to be in contact).
+        fps: frame numbers per second, declared in the capture's capture.json (``None``: the
+            scene has no time base and declares none).
     """
 
     name: str
@@ -37,6 +40,7 @@ class SynthScene:
     frame_ids: list[str]
     non_adjacent: list[tuple[int, int]]
     notes: dict = field(default_factory=dict)
+    fps: float | None = None
 
     def select(self, frames: slice) -> SynthScene:
         return SynthScene(
@@ -47,6 +51,7 @@ class SynthScene:
             self.frame_ids[frames],
             self.non_adjacent,
             self.notes,
+            self.fps,
         )
 
 
@@ -93,6 +98,8 @@ def write_scene(
     for sub in ("calibration", "ground_truth/meshes"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     write_colmap_text(scene.cameras, out / "calibration")
+    if scene.fps is not None:
+        write_fps(out, scene.fps)
     stats = []
     for frame, pose in zip(scene.frame_ids, scene.poses):
         views = renderer.render(pose, scene.cameras, lighting, rng)

@@ -1,4 +1,6 @@
-"""The tracking step's files: OUT/model/, OUT/track.json and OUT/motion.bvh."""
+"""The tracking step's files: OUT/model/, OUT/track.json, and the motion for other tools:
+OUT/motion.bvh (animation tools), OUT/motion.glb (glTF 2.0: the model skinned and animated) and
+OUT/joints.c3d (biomechanics tools). See docs/tracking.md for how to open each."""
 
 from __future__ import annotations
 
@@ -8,16 +10,22 @@ import numpy as np
 
 from data_tools.files.atomic import replaced_folder
 from data_tools.files.bvh import write_bvh
+from data_tools.files.c3d import write_c3d
+from data_tools.files.gltf import SkinnedMesh, write_glb
 from data_tools.files.jsonio import write_json
+from data_tools.files.motion import Motion, frame_times, in_axes
 from data_tools.files.skeleton import write_skeleton
 from data_tools.files.track import Track
+from data_tools.track.observations import read_mesh
+from data_tools.track.settings import TrackSettings
 from recon.mesh import Mesh
 from recon.mesh_io import write_ply
 from tracking.gaps import fill_gaps
 from tracking.kinematics import local_rotations
+from tracking.model import SkinBoneModel
 from tracking.tracker import TrackedFrame, Tracker
 
-OUTPUTS = ("track.json", "motion.bvh", "model")
+OUTPUTS = ("track.json", "motion.bvh", "motion.glb", "joints.c3d", "model")
 
 
 def existing_outputs(out: Path) -> list[str]:
@@ -25,8 +33,16 @@ def existing_outputs(out: Path) -> list[str]:
     return [name for name in OUTPUTS if (Path(out) / name).exists()]
 
 
-def write_outputs(out: Path, tracker: Tracker, frames: list[str], fps: float) -> None:
-    """OUT/model/ (model.ply with a ``part`` property, skeleton.json), track.json, motion.bvh."""
+def write_outputs(
+    out: Path,
+    tracker: Tracker,
+    frames: list[str],
+    settings: TrackSettings,
+    fps: float,
+    meshes: Path,
+) -> None:
+    """Every file of :data:`OUTPUTS`; ``fps``: frame numbers per second (the motion's times),
+    ``meshes``: the folder of the meshes tracked (the first one's ZNCC colours motion.glb)."""
     out.mkdir(parents=True, exist_ok=True)
     model = tracker.model
     with replaced_folder(out / "model", force=True) as tmp:
@@ -36,14 +52,48 @@ def write_outputs(out: Path, tracker: Tracker, frames: list[str], fps: float) ->
         write_ply(tmp / "model.ply", mesh)
         write_skeleton(tmp / "skeleton.json", model.skeleton)
     results = fill_gaps(tracker.space, tracker.results)
-    write_json(out / "track.json", track_record(tracker, frames, results))
-    write_bvh(
-        out / "motion.bvh",
+    record = track_record(tracker, frames, results)
+    record["fps"] = fps
+    write_json(out / "track.json", record)
+    motion = Motion(
         model.skeleton,
         np.stack([r.pose.root for r in results]),
         np.stack([local_rotations(model.skeleton, r.pose.rotations) for r in results]),
-        1.0 / fps,
+        frame_times(frames, fps),
     )
+    bvh = in_axes(motion, settings.bvh_up, settings.bvh_units)
+    write_bvh(out / "motion.bvh", bvh.skeleton, bvh.roots, bvh.local, bvh.frame_time)
+    colours = _zncc_colours(model, read_mesh(meshes / f"{frames[0]}.ply"))
+    write_glb(out / "motion.glb", motion, _skinned(model, colours if settings.glb_zncc else None))
+    write_c3d(
+        out / "joints.c3d", list(model.skeleton.names), motion.joints(), 1 / motion.frame_time
+    )
+
+
+def _skinned(model: SkinBoneModel, colours: np.ndarray | None) -> SkinnedMesh:
+    """The model as a mesh skinned to the joint that starts each vertex's bone."""
+    joints = model.skeleton.bones[model.parts, 0]
+    return SkinnedMesh(model.vertices, model.normals, model.faces, joints, colours)
+
+
+def _zncc_colours(model: SkinBoneModel, first: Mesh) -> np.ndarray | None:
+    """``(N, 3)`` colours of the model's vertices from the first mesh's ZNCC (the model is that
+    mesh, its vertices reordered): red -1, yellow 0, blue +1 as in the report, grey where it
+    is not finite; ``None`` for a mesh without ZNCC."""
+    from scipy.spatial import cKDTree
+
+    zncc = first.attributes.get("zncc")
+    if zncc is None:
+        return None
+    _, index = cKDTree(first.vertices).query(model.vertices)
+    value = np.asarray(zncc, dtype=np.float64)[index]
+    stops = np.array([[0.84, 0.19, 0.15], [1.0, 1.0, 0.75], [0.27, 0.46, 0.71]])
+    s = np.clip(np.nan_to_num(value, nan=0.0), -1, 1)[:, None]
+    colours = np.where(
+        s < 0, stops[1] + s * (stops[1] - stops[0]), stops[1] + s * (stops[2] - stops[1])
+    )
+    colours[~np.isfinite(value)] = 0.62
+    return colours
 
 
 def track_record(tracker: Tracker, frames: list[str], results: list[TrackedFrame]) -> dict:

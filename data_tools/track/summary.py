@@ -32,6 +32,7 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"time         median {np.median(seconds):.2f} s per frame",
         f"suspect      {', '.join(suspect) if suspect else 'none'}",
         f"missing      {carried}",
-        f"written      {out / 'track.json'}, {out / 'motion.bvh'}, {out / 'model'}/",
+        f"written      {out / 'track.json'}, {out / 'model'}/",
+        f"motion       {out / 'motion.bvh'}, {out / 'motion.glb'}, {out / 'joints.c3d'}",
     ]
     return "\n".join(lines)

@@ -280,6 +280,8 @@ def test_frames_are_selected_by_start_stop_step_and_named_by_clip_frame(clips):
     assert scene.frame_ids == ["000060", "000063", "000066"]
     assert scene.notes["clip_frames"] == [60, 63, 66]
     assert scene.notes["fps"] == pytest.approx(20.0)
+    # capture.json declares the clip's rate: frame ids are clip frames, 3 / 60 s apart
+    assert scene.fps == pytest.approx(60.0) and scene.select(slice(1, None)).fps == scene.fps
     assert scene.notes["clip"] == "006_14.bvh"
 
 

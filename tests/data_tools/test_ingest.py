@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from data_tools.capture.load import load_capture
+from data_tools.capture.summary import capture_summary
 from data_tools.cli import main
 from data_tools.ingest.background import align_background, background_from_frames
 from data_tools.ingest.masks import foreground_mask
@@ -61,6 +62,8 @@ def test_offsets_synchronise_cameras_and_masks_find_the_subject(square_capture, 
     assert main(["ingest", str(square_capture), "--offsets", "cam01=2", "--stride", "2"]) == 0
     cap = load_capture(square_capture)
     assert cap.frames == ("000000", "000002", "000004", "000006")
+    assert cap.declared_fps == 25.0  # the container's rate; --stride spaces the frame numbers
+    assert "frames every 2 numbers: 12.5 per second" in capture_summary(cap)
     for frame in cap.frames:
         for cam in cap.camera_names:
             assert _square_column(cap.mask(cam, frame)) == pytest.approx(int(frame), abs=0.2)
@@ -154,6 +157,7 @@ def test_real_video_ingest(shared_data, tmp_path):
     assert main(["ingest", str(root), "--start", "200", "--stop", "201", "--quiet"]) == 0
     cap = load_capture(root)
     assert cap.frames == ("000200",) and cap.calibration_source == "colmap"
+    assert cap.fps == pytest.approx(50.0)  # the recordings' container rate
     assert all(c.is_distorted for c in cap.cameras)
     masks = [cap.mask(cam, "000200") for cam in cap.camera_names]
     assert all(0.01 < m.mean() < 0.12 for m in masks)  # a seated person and a chair, not the room

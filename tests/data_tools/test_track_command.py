@@ -10,6 +10,7 @@ import pytest
 
 from data_tools.cli import main
 from data_tools.files.bvh import read_bvh
+from data_tools.files.motion import AXES
 from data_tools.files.track import read_track
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply, write_ply
@@ -52,10 +53,11 @@ def test_track_writes_track_json_bvh_and_model(capture, tmp_path, capsys):
         assert frame["status"] in ("ok", "suspect") and frame["seconds"] >= 0
         assert {"pose", "energy", "iterations", "rms_m", "converged"} <= frame.keys()
         assert len(frame["pose"]["rotations"]) == 4 and len(frame["pose"]["root"]) == 3
-    motion = read_bvh(out / "motion.bvh")
+    motion = read_bvh(out / "motion.bvh")  # Y-up by default: file = A world
     leaf = motion.names.index("j2 End Site")
     joints = [motion.names.index(n) for n in ("j0", "j1", "j2")] + [leaf]
-    assert np.allclose(motion.positions[:, joints], track.positions, atol=1e-5)
+    world = motion.positions[:, joints] @ AXES["y"]
+    assert np.allclose(world, track.positions, atol=1e-5)
     model = read_ply(out / "model" / "model.ply")
     assert set(np.unique(model.attributes["part"])) == {0, 1, 2}
     assert (out / "model" / "skeleton.json").is_file()
