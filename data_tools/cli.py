@@ -30,6 +30,7 @@ COMMANDS = {
     "run": "run",
     "eval": "eval",
     "report": "report",
+    "view": "view",
 }
 USER_ERRORS = (CaptureError, ReconError, TrackingError)
 

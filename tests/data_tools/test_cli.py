@@ -88,6 +88,7 @@ print(" ".join(sorted(sys.modules)))
         (["--help"], ("numpy", "open3d", "scipy", "cv2", "matplotlib")),
         (["--version"], ("numpy", "open3d", "scipy")),
         (["report", "--help"], ("numpy", "open3d", "matplotlib")),
+        (["view", "--help"], ("numpy", "open3d", "rerun")),
         (["recon", "--help"], ("open3d", "scipy", "maxflow", "matplotlib")),
         (["track", "--help"], ("open3d", "scipy.spatial", "matplotlib")),
         (["run", "--help"], ("open3d", "scipy.spatial", "matplotlib", "dask")),
