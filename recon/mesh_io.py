@@ -1,7 +1,9 @@
 """PLY reading and writing with arbitrary per-vertex properties (``zncc``, ``n_views``, ``part``).
 
-Writes binary little-endian PLY; reads binary (either endianness) and ASCII PLY with triangle
-faces, as written by Open3D, Blender, MeshLab and mvcap.
+Writes binary little-endian PLY; reads binary (either endianness) and ASCII PLY as written by
+Open3D, Blender, MeshLab, scanners and mvcap: polygons are fanned into triangles, other face
+properties and other elements are skipped. A vertex property the writer cannot store exactly
+(an int64 outside int32) is refused.
 """
 
 from __future__ import annotations
@@ -67,6 +69,11 @@ def write_ply(path: Path, mesh: Mesh) -> None:
         ply_type = _NUMPY_TO_PLY.get(code)
         if ply_type is None or values.shape != (mesh.n_vertices,):
             raise ReconError(f"vertex attribute {name!r} must be a numeric (N,) array")
+        stored = values.astype(_PLY_TYPES[ply_type])
+        if not np.array_equal(stored, values):
+            raise ReconError(
+                f"vertex attribute {name!r} holds values a PLY {ply_type} cannot store exactly"
+            )
         fields.append((name, "<" + _PLY_TYPES[ply_type], values))
     vertex = np.empty(mesh.n_vertices, dtype=[(n, t) for n, t, _ in fields])
     for name, _, values in fields:
@@ -142,37 +149,68 @@ def _read_binary(body: bytes, elements, order: str) -> dict:
     tables, offset = {}, 0
     for name, count, props in elements:
         if any(p[0] == "list" for p in props):
-            if len(props) != 1 or name != "face":
-                raise ValueError(f"element {name!r}: only a face list is supported")
-            _, count_type, index_type, _ = props[0]
-            n_dtype = np.dtype(order + _PLY_TYPES[count_type])
-            i_dtype = np.dtype(order + _PLY_TYPES[index_type])
-            dtype = np.dtype([("n", n_dtype), ("idx", i_dtype, (3,))])
-            rows = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
-            if count and np.any(rows["n"] != 3):
-                raise ValueError("only triangle faces are supported")
-            tables[name] = {"vertex_indices": rows["idx"].astype(np.int64)}
+            tables[name], offset = _binary_rows(body, offset, count, props, order)
         else:
             dtype = np.dtype([(p[1], order + _PLY_TYPES[p[0]]) for p in props])
             rows = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
             tables[name] = {p[1]: rows[p[1]] for p in props}
-        offset += rows.nbytes
+            offset += rows.nbytes
     return tables
+
+
+def _binary_rows(body: bytes, offset: int, count: int, props, order: str) -> tuple[dict, int]:
+    """An element with list properties: ``{name: (count, k) array}`` when every row's lists
+    have the lengths of the first row's (all triangles, all quads), else ``{name: [arrays]}``;
+    and the offset after it."""
+    if count == 0:
+        return {p[-1]: [] for p in props}, offset
+    types = [
+        [np.dtype(order + _PLY_TYPES[t]) for t in (p[1:3] if p[0] == "list" else p[:1])]
+        for p in props
+    ]
+    first, position = [], offset
+    for prop, kinds in zip(props, types):
+        n = int(np.frombuffer(body, kinds[0], 1, position)[0]) if prop[0] == "list" else 1
+        position += kinds[0].itemsize if prop[0] == "list" else 0
+        first.append(n)
+        position += n * kinds[-1].itemsize
+    fields = []
+    for prop, kinds, n in zip(props, types, first):
+        if prop[0] == "list":
+            fields += [(f"{prop[-1]}.n", kinds[0]), (prop[-1], kinds[1], (n,))]
+        else:
+            fields.append((prop[-1], kinds[0]))
+    dtype = np.dtype(fields)
+    if count == 0 or offset + count * dtype.itemsize <= len(body):
+        rows = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
+        lists = [(p[-1], n) for p, n in zip(props, first) if p[0] == "list"]
+        if all(np.all(rows[f"{name}.n"] == n) for name, n in lists):
+            return {p[-1]: rows[p[-1]] for p in props}, offset + rows.nbytes
+    columns = {p[-1]: [] for p in props}
+    for _ in range(count):
+        for prop, kinds in zip(props, types):
+            n = 1
+            if prop[0] == "list":
+                n = int(np.frombuffer(body, kinds[0], 1, offset)[0])
+                offset += kinds[0].itemsize
+            columns[prop[-1]].append(np.frombuffer(body, kinds[-1], n, offset))
+            offset += n * kinds[-1].itemsize
+    return columns, offset
 
 
 def _read_ascii(tokens: list[str], elements) -> dict:
     tables, pos = {}, 0
     for name, count, props in elements:
-        if props and props[0][0] == "list":
-            if len(props) != 1:
-                raise ValueError("only a face list is supported")
-            faces = np.empty((count, 3), dtype=np.int64)
-            for i in range(count):
-                if tokens[pos] != "3":
-                    raise ValueError("only triangle faces are supported")
-                faces[i] = [int(tok) for tok in tokens[pos + 1 : pos + 4]]
-                pos += 4
-            tables[name] = {"vertex_indices": faces}
+        if any(p[0] == "list" for p in props):
+            columns = {p[-1]: [] for p in props}
+            for _ in range(count):
+                for prop in props:
+                    n = int(tokens[pos]) if prop[0] == "list" else 1
+                    pos += prop[0] == "list"
+                    values = np.array(tokens[pos : pos + n], dtype=np.float64)
+                    columns[prop[-1]].append(_typed(values, [prop[-2], prop[-1]]))
+                    pos += n
+            tables[name] = columns
         else:
             width = len(props)
             block = np.array(tokens[pos : pos + width * count], dtype=np.float64)
@@ -180,6 +218,23 @@ def _read_ascii(tokens: list[str], elements) -> dict:
             pos += width * count
             tables[name] = {p[1]: _typed(block[:, i], p) for i, p in enumerate(props)}
     return tables
+
+
+def _triangles(polygons) -> np.ndarray:
+    """``(F, 3) int64`` triangles of the faces' vertex lists (a ``(count, k)`` array or a list
+    of arrays), each polygon fanned from its first vertex in its own order."""
+    if isinstance(polygons, np.ndarray):
+        rows = [polygons] if polygons.size else []
+    else:
+        rows = [np.asarray(p)[None] for p in polygons]
+    out = []
+    for block in rows:
+        k = block.shape[1]
+        if k < 3:
+            raise ValueError(f"a face with {k} vertices")
+        fan = np.stack([np.zeros(k - 2, int), np.arange(1, k - 1), np.arange(2, k)], axis=1)
+        out.append(block[:, fan].reshape(-1, 3))
+    return np.concatenate(out).astype(np.int64) if out else np.zeros((0, 3), dtype=np.int64)
 
 
 def _typed(values: np.ndarray, prop: list[str]) -> np.ndarray:
@@ -200,7 +255,8 @@ def _to_mesh(tables: dict) -> Mesh:
     if vertex is None or any(axis not in vertex for axis in _POSITION):
         raise ValueError("no vertex positions")
     vertices = np.stack([vertex[a] for a in _POSITION], axis=1).astype(np.float64)
-    faces = tables.get("face", {}).get("vertex_indices", np.zeros((0, 3), dtype=np.int64))
+    face = tables.get("face", {})
+    faces = _triangles(face.get("vertex_indices", face.get("vertex_index", np.zeros((0, 3)))))
     if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
         raise ValueError("face index out of range")
     normals = None

@@ -2,6 +2,7 @@ import numpy as np
 import open3d as o3d
 import pytest
 
+from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
 
@@ -43,3 +44,76 @@ def test_truncated_ply_is_a_clear_error(tmp_path):
     (tmp_path / "cut.ply").write_bytes(data[: len(data) // 2])
     with pytest.raises(MeshFormatError, match=r"cut\.ply: not a readable PLY"):
         read_ply(tmp_path / "cut.ply")
+
+
+# A unit square as two quads' worth of polygons: a quad, a triangle and a pentagon, with the
+# extra face properties MeshLab and scanners write (a colour, texture coordinates) and an
+# element the reader has no use for.
+_SQUARE = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [2, 1, 0]], float)
+_POLYGONS = [[0, 1, 2, 3], [1, 4, 2], [1, 4, 5, 2, 0]]
+_FANNED = [[0, 1, 2], [0, 2, 3], [1, 4, 2], [1, 4, 5], [1, 5, 2], [1, 2, 0]]
+
+
+def _polygon_ply(path, binary: bool, polygons=_POLYGONS) -> None:
+    header = [
+        "ply",
+        f"format {'binary_little_endian' if binary else 'ascii'} 1.0",
+        f"element vertex {len(_SQUARE)}",
+        "property float x",
+        "property float y",
+        "property float z",
+        f"element face {len(polygons)}",
+        "property uchar red",
+        "property list uchar int vertex_indices",
+        "property list uchar float texcoord",
+        "element edge 1",
+        "property int vertex1",
+        "property int vertex2",
+        "end_header",
+    ]
+    body = b""
+    if binary:
+        body += _SQUARE.astype("<f4").tobytes()
+        for polygon in polygons:
+            body += bytes([200, len(polygon)]) + np.array(polygon, "<i4").tobytes()
+            body += bytes([2]) + np.array([0.5, 0.25], "<f4").tobytes()
+        body += np.array([0, 1], "<i4").tobytes()
+    else:
+        lines = [" ".join(map(str, v)) for v in _SQUARE]
+        lines += [f"200 {len(p)} {' '.join(map(str, p))} 2 0.5 0.25" for p in polygons]
+        body = ("\n".join([*lines, "0 1"]) + "\n").encode()
+    path.write_bytes(("\n".join(header) + "\n").encode() + body)
+
+
+@pytest.mark.parametrize("binary", [True, False], ids=["binary", "ascii"])
+def test_polygons_are_fanned_and_extra_face_properties_skipped(tmp_path, binary):
+    _polygon_ply(tmp_path / "p.ply", binary)
+    mesh = read_ply(tmp_path / "p.ply")
+    np.testing.assert_array_equal(mesh.vertices, _SQUARE)
+    np.testing.assert_array_equal(mesh.faces, _FANNED)
+
+
+@pytest.mark.parametrize("binary", [True, False], ids=["binary", "ascii"])
+def test_all_quads_read_as_two_triangles_each(tmp_path, binary):
+    _polygon_ply(tmp_path / "q.ply", binary, polygons=[[0, 1, 2, 3], [1, 4, 5, 2]])
+    faces = read_ply(tmp_path / "q.ply").faces
+    np.testing.assert_array_equal(faces, [[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]])
+
+
+def test_a_face_of_two_vertices_is_refused(tmp_path):
+    _polygon_ply(tmp_path / "bad.ply", True, polygons=[[0, 1]])
+    with pytest.raises(MeshFormatError, match="a face with 2 vertices"):
+        read_ply(tmp_path / "bad.ply")
+
+
+def test_an_int64_property_is_written_exactly_or_refused(tmp_path):
+    mesh = _sphere()
+    mesh.attributes["id"] = np.arange(mesh.n_vertices, dtype=np.int64) - 5
+    write_ply(tmp_path / "ok.ply", mesh)
+    np.testing.assert_array_equal(
+        read_ply(tmp_path / "ok.ply").attributes["id"], mesh.attributes["id"]
+    )
+    mesh.attributes["id"][0] = 2**40
+    with pytest.raises(ReconError, match="'id' holds values a PLY int cannot store exactly"):
+        write_ply(tmp_path / "big.ply", mesh)
+    assert not (tmp_path / "big.ply").exists()
