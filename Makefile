@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.mvcap-installed
 DEMO := out/demo
 
-.PHONY: demo test lint format bench system-deps clean
+.PHONY: demo test lint format bench minimums blender system-deps clean
 
 # paper-cg rendered once (synth replaces the folder only when complete), then run, eval and
 # report; a rerun resumes (--force: a changed default configuration redoes only what it changes).
@@ -33,6 +33,18 @@ format: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m bench
 
+# Every declared lower bound installed in a throwaway venv, then the smoke tests (.ci/minimums).
+minimums:
+	PYTHON=$(PYTHON) bash .ci/minimums
+
+# Blender as a Python module for the import test (tests/data_tools/test_blender.py), in its own
+# venv: bpy 5.0 needs Python 3.11 and numpy < 2, mvcap's OpenCV needs numpy >= 2.
+blender: .venv-blender/bin/python
+.venv-blender/bin/python:
+	@command -v python3.11 >/dev/null || { echo "bpy 5.0 needs python3.11 on PATH" >&2; exit 1; }
+	python3.11 -m venv .venv-blender
+	.venv-blender/bin/python -m pip install -q "bpy==5.0.1"
+
 system-deps:
 	@if ! /sbin/ldconfig -p 2>/dev/null | grep -q 'libusb-1\.0\.so\.0'; then \
 	  if [ "$$(id -u)" = 0 ]; then \
@@ -48,8 +60,8 @@ $(STAMP): pyproject.toml | system-deps
 	@test -n "$(PYTHON)" || { echo "mvcap needs Python >= 3.10 (python3.11 or python3 on PATH)" >&2; exit 1; }
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test]'
+	$(BIN)/python -m pip install -q -e '.[test,view,completion]'
 	@touch $@
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) .venv-blender out build *.egg-info
