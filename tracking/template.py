@@ -14,15 +14,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
-
 from tracking.capsules import capsule_mesh, segment_distances
 from tracking.errors import TrackingError
+from tracking.neighbours import KnnIndex
 from tracking.skeleton import Skeleton
 
 _MIN_RADIUS_SHARE = 0.1  # of its length: a bone no vertex of the mesh measures
 _START_QUANTILE = 10  # percent
 _REFITS = 2
+_OUTSIDE_EDGES = 0.25  # how far a capsule may reach out of the mesh: its sampling, not the body
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class TemplateOptions:
     fit: bool = True
     min_zncc: float = 0.3
     contact_edges: float = 2.0
-    fill_edges: float = 1.5
+    fill_edges: float = 0.75
 
     def __post_init__(self):
         for name in ("contact_edges", "fill_edges"):
@@ -97,7 +97,9 @@ def fit_body(
     they start from a low quantile of the distances of the vertices nearest to each segment
     (a short bone inside a fat part, a clavicle in the torso, has the torso's surface nearest
     to its segment, but none of it nearer than its own radius), and are measured again twice
-    on the labels they give.
+    on the labels they give. A bone that no trusted vertex measures is measured on all of
+    them (a reconstruction holds the body: at worst its capsule is too fat, and
+    :func:`filled_surface` keeps it inside the mesh).
 
     Args:
         vertices: ``(N, 3)`` the mesh's vertices, metres.
@@ -105,9 +107,9 @@ def fit_body(
         trusted: ``(N,) bool`` the vertices that measure the body.
     """
     segments = skeleton.positions[skeleton.bones]
-    inside = (
-        np.stack([_inside_span(vertices, a, c) for a, c in segments], axis=1) & trusted[:, None]
-    )
+    inside = np.stack([_inside_span(vertices, a, c) for a, c in segments], axis=1)
+    measured = (inside & trusted[:, None]).any(axis=0)
+    inside[:, measured] &= trusted[:, None]
     nearest = np.argmin(distances, axis=1)
     lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
     radii = _per_bone(distances, inside, nearest, lengths, _START_QUANTILE)
@@ -153,8 +155,9 @@ def filled_surface(
     """The capsules' surface where the mesh's kept vertices do not cover it.
 
     Per bone, the capsule meshed at ``edge``, without what lies inside another capsule (the
-    body's inside), outside the mesh (a reconstruction holds all of the body: a capsule
-    reaching out of it is too fat there), or within ``reach`` (metres) of a kept vertex.
+    body's inside), outside the mesh by more than a quarter edge (a reconstruction holds all of
+    the body: a capsule reaching out of it is too fat there), or within ``reach`` (metres) of a
+    kept vertex.
 
     Args:
         vertices, normals: ``(N, 3)`` the mesh's vertices and unit normals.
@@ -165,14 +168,15 @@ def filled_surface(
         vertices; triangles with a dropped corner are left out) and ``labels (M,)``.
     """
     parts, offset = [], 0
-    mesh, near_kept = cKDTree(vertices), cKDTree(vertices[kept]) if kept.any() else None
+    mesh, near_kept = KnnIndex(vertices), KnnIndex(vertices[kept]) if kept.any() else None
     for b, ((a, c), radius) in enumerate(zip(body.segments, body.radii)):
         points, faces = capsule_mesh(a, c, radius, edge)
-        _, nearest = mesh.query(points)
-        outside = np.einsum("ij,ij->i", points - vertices[nearest], normals[nearest]) > 0
+        nearest, _ = mesh.nearest(points)
+        height = np.einsum("ij,ij->i", points - vertices[nearest], normals[nearest])
+        outside = height > _OUTSIDE_EDGES * edge
         keep = ~_inside_others(body, points, b) & ~outside
         if near_kept is not None:
-            keep &= near_kept.query(points)[0] >= reach
+            keep &= near_kept.nearest(points)[1] >= reach
         remap = np.cumsum(keep) - 1
         faces = remap[faces[keep[faces].all(axis=1)]] + offset
         axis = c - a
