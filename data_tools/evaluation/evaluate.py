@@ -26,8 +26,9 @@ from data_tools.evaluation.measures import (
 from data_tools.evaluation.methods import METHODS_FOLDER, run_methods
 from data_tools.evaluation.tables import describe, write_tables
 from data_tools.files.atomic import write_bytes
-from data_tools.files.jsonio import read_json, write_json
-from data_tools.files.track import read_track
+from data_tools.files.jsonio import write_json
+from data_tools.files.schema import SceneFile, read_validated
+from data_tools.files.track import read_track, read_track_record, track_from_record
 from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
 from recon.mesh_io import read_ply
 
@@ -108,7 +109,7 @@ def scene_notes(gt: Path | None, frames: list[str], skipped: dict) -> dict:
     if path is None or not path.is_file():
         skipped["scene"] = "no ground_truth/scene.json" if gt else "no --gt"
         return {}
-    notes = read_json(path).get("notes", {})
+    notes = read_validated(SceneFile, path, "a scene file").notes
     return {
         key: [f for f in frames if int(f) in set(value)]
         for key, value in notes.items()
@@ -136,11 +137,11 @@ def evaluate_tracks(out: Path, gt: Path | None, methods: list[str], skipped: dic
 def track_entry(out: Path, path: Path, truth) -> dict:
     """One track's entry in eval.json: its path under ``out``, method, seconds and (with
     ``truth``) errors in cm."""
-    track = read_track(path)
-    tracker = read_json(path).get("tracker", {})
+    header = read_track_record(path)
+    track = track_from_record(header)
     record = {
         "path": str(path.relative_to(out)),
-        "method": tracker.get("method"),
+        "method": header.tracker.method if header.tracker else None,
         "frames": track.frames,
         "seconds": track_seconds(track),
         "status": {f: e["status"] for f, e in zip(track.frames, track.extras) if "status" in e},

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from data_tools.errors import CaptureError
-from data_tools.files.jsonio import read_json, write_json
+from data_tools.files.jsonio import write_json
+from data_tools.files.schema import TrackFile, read_validated
 
 
 @dataclass
@@ -59,24 +59,23 @@ def write_track(path: Path, track: Track) -> None:
 
 
 def read_track(path: Path) -> Track:
-    data = read_json(path)
-    try:
-        return _track_from_dict(data)
-    except (TypeError, ValueError, KeyError) as exc:
-        raise CaptureError(f"{path}: not a track file ({exc})") from None
+    """A track file, checked against :class:`~data_tools.files.schema.TrackFile`."""
+    return track_from_record(read_track_record(path))
 
 
-def _track_from_dict(data) -> Track:
-    joints, parents, records = data["joints"], data["parents"], data["frames"]
-    if not (isinstance(joints, list) and isinstance(parents, list) and len(joints) == len(parents)):
-        raise ValueError("'joints' and 'parents' must be lists of the same length")
-    frames, positions, extras = [], [], []
-    for record in records:
-        pos = np.asarray(record["positions"], dtype=np.float64)
-        if pos.shape != (len(joints), 3) or not np.isfinite(pos).all():
-            raise ValueError(f"frame {record.get('frame')!r}: positions must be finite, J x 3")
-        frames.append(str(record["frame"]))
-        positions.append(pos)
-        extras.append({k: v for k, v in record.items() if k not in ("frame", "positions")})
-    stacked = np.stack(positions) if positions else np.zeros((0, len(joints), 3))
-    return Track(list(joints), [int(p) for p in parents], frames, stacked, extras)
+def read_track_record(path: Path) -> TrackFile:
+    """A track file as its validated record (with the ``tracker`` header, when it has one)."""
+    return read_validated(TrackFile, path, "a track file")
+
+
+def track_from_record(record: TrackFile) -> Track:
+    frames = [frame.model_dump(exclude_unset=True) for frame in record.frames]
+    extras = [{k: v for k, v in f.items() if k not in ("frame", "positions")} for f in frames]
+    positions = np.array([frame.positions for frame in record.frames], dtype=np.float64)
+    return Track(
+        list(record.joints),
+        list(record.parents),
+        [frame.frame for frame in record.frames],
+        positions.reshape(len(frames), len(record.joints), 3),
+        extras,
+    )

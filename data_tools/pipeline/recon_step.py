@@ -6,7 +6,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from data_tools.files.jsonio import read_json, write_json
+from data_tools.errors import CaptureError
+from data_tools.files.jsonio import write_json
+from data_tools.files.schema import ReconRecord, read_validated
 from data_tools.pipeline.config import Execution
 from data_tools.reconstruction.frames import FrameOutcome, reconstruct_frames
 from data_tools.reconstruction.options import ReconOptions
@@ -60,19 +62,14 @@ def write_frames_record(out: Path, outcomes: list[FrameOutcome]) -> dict:
 
 
 def _earlier_entries(path: Path) -> list[dict]:
-    """The well-formed frame entries of an earlier recon.json (none when it is unreadable)."""
+    """The frame entries of an earlier recon.json (none when it breaks its schema)."""
     if not path.is_file():
         return []
     try:
-        record = read_json(path)
-    except ValueError:
+        record = read_validated(ReconRecord, path, "a recon.json")
+    except CaptureError:
         return []
-    frames = record.get("frames") if isinstance(record, dict) else None
-    return [
-        e
-        for e in frames or []
-        if isinstance(e, dict) and str(e.get("frame", "")).isdigit() and "status" in e
-    ]
+    return [entry.model_dump() for entry in record.frames]
 
 
 def summary_line(outcomes: list[FrameOutcome], seconds: float) -> str:
@@ -83,14 +80,15 @@ def summary_line(outcomes: list[FrameOutcome], seconds: float) -> str:
     rate = f", {60 * len(done) / seconds:.1f} frames/min" if done else ""
     return (
         f"recon        {len(outcomes)} frames: {len(done)} reconstructed, {len(kept)} kept "
-        f"(complete before), {len(skipped)} skipped, {seconds:.1f} s{rate}"
+        f"(same inputs), {len(skipped)} skipped, {seconds:.1f} s{rate}"
     )
 
 
 def describe(outcome: FrameOutcome) -> str:
     """One frame's outcome for the log."""
     if outcome.status == "done":
-        return f"done, {outcome.vertices} vertices, {outcome.seconds:.2f} s"
+        note = f" ({outcome.reason})" if outcome.reason else ""
+        return f"done, {outcome.vertices} vertices, {outcome.seconds:.2f} s{note}"
     if outcome.status == "kept":
-        return "kept (complete before)"
+        return "kept (made from the same inputs)"
     return f"skipped: {outcome.reason}"

@@ -19,7 +19,8 @@ from pathlib import Path
 from data_tools.errors import CaptureError
 from data_tools.files import toml
 from data_tools.files.atomic import TEMPORARY, write_text
-from data_tools.files.jsonio import read_json, write_json
+from data_tools.files.jsonio import write_json
+from data_tools.files.schema import RunState, read_validated
 from data_tools.pipeline.config import RunConfig
 
 CONFIG = "config.toml"
@@ -122,15 +123,15 @@ def write_tables(out: Path, tables: dict) -> None:
 
 
 def read_state(out: Path) -> dict:
-    """OUT/run.json, or ``{}`` when it is missing or unreadable."""
+    """OUT/run.json (:class:`~data_tools.files.schema.RunState`), or ``{}`` when it is missing
+    or does not hold to its schema: then nothing in OUT counts as made from known inputs."""
     path = Path(out) / STATE
     if not path.is_file():
         return {}
     try:
-        state = read_json(path)
+        return read_validated(RunState, path, "a run.json").model_dump(exclude_unset=True)
     except CaptureError:
         return {}
-    return state if isinstance(state, dict) else {}
 
 
 def update_state(out: Path, **values) -> None:

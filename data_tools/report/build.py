@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib
+
 from data_tools.files.atomic import replaced_folder
 from data_tools.report.inputs import Run, load_run
 from data_tools.report.options import ReportOptions
@@ -22,7 +24,11 @@ from data_tools.report.view_sections import (
 def write_report(out: Path, capture: Path | None, options: ReportOptions) -> Path:
     """Write OUT/report/ (index.html and its PNGs), replacing an earlier report once complete."""
     run = load_run(out, capture)
-    with replaced_folder(Path(out) / "report", force=True) as folder:
+    # Names (cameras, methods) are drawn as given: "$" is no mathtext delimiter here.
+    with (
+        matplotlib.rc_context({"text.parse_math": False}),
+        replaced_folder(Path(out) / "report", force=True) as folder,
+    ):
         sections = [
             make(run, folder, options)
             for make in (

@@ -12,8 +12,15 @@ from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
 from data_tools.evaluation.evaluate import DISTANCES
 from data_tools.files.jsonio import read_json
+from data_tools.files.schema import EvalFile, validated
 from data_tools.files.track import Track, read_track
-from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
+from data_tools.reconstruction.files import (
+    MESHES,
+    frame_calibration,
+    mesh_frames,
+    read_frame_records,
+)
+from data_tools.reconstruction.provenance import calibration_digest
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply
 
@@ -105,7 +112,7 @@ def load_run(out: Path, capture: Path | None) -> Run:
     return Run(
         out,
         result,
-        load_capture(capture) if capture else None,
+        _capture_of(out, capture, frames) if capture else None,
         frames,
         read_frame_records(out / MESHES, frames),
         tracks,
@@ -115,12 +122,23 @@ def load_run(out: Path, capture: Path | None) -> Run:
     )
 
 
+def _capture_of(out: Path, root: Path, frames: list[str]) -> Capture:
+    """The capture at ``root``, refused when its calibration is not the one OUT's first mesh
+    was made with (the digest its record holds)."""
+    capture = load_capture(root)
+    made_with = frame_calibration(out / MESHES, frames[0]) if frames else None
+    if made_with is not None and made_with != calibration_digest(capture.cameras):
+        raise CaptureError(
+            f"capture {root}: its cameras are not those {out / MESHES / frames[0]}.ply was "
+            "made with: give this run's capture with --capture"
+        )
+    return capture
+
+
 def read_eval(path: Path) -> dict:
-    """OUT/eval.json, checked for the keys the report reads."""
+    """OUT/eval.json, checked against :class:`~data_tools.files.schema.EvalFile`."""
     result = read_json(path)
-    keys = ("frames", "scene", "tracks", "reconstruction", "skipped", "options", "ground_truth")
-    if not isinstance(result, dict) or any(key not in result for key in keys):
-        raise CaptureError(f"{path}: not an eval.json of this mvcap (rerun `mvcap eval`)")
+    validated(EvalFile, result, path, "an eval.json of `mvcap eval`")
     return result
 
 
