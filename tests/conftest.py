@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -24,3 +26,11 @@ def paper_cg_small(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("synth") / "paper-cg"
     assert main(["synth", "paper-cg", str(out), "--resolution", "320x240", "--quiet"]) == 0
     return out
+
+
+@pytest.fixture
+def dead_pid() -> int:
+    """The id of a process that has ended, as the temporaries of a killed writer carry."""
+    child = subprocess.Popen([sys.executable, "-c", ""])
+    child.wait()
+    return child.pid

@@ -1,8 +1,10 @@
-"""An output directory while a step writes it: its lock and the temporaries killed runs left."""
+"""An output directory while a step writes it: where it may be, its lock, the temporaries killed
+runs left, and the meshes a changed configuration deletes."""
 
 from __future__ import annotations
 
 import fcntl
+import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -11,7 +13,40 @@ from data_tools.errors import CaptureError
 from data_tools.files.atomic import remove_temporaries, write_bytes
 from data_tools.pipeline.record import LOCK
 from data_tools.reconstruction.files import MESHES
-from recon.errors import ReconError
+
+# The parts of a capture that an output directory must stay out of (docs/capture-format.md).
+CAPTURE_DATA = ("images", "masks", "calibration", "videos", "background", "ground_truth")
+_FRAME_FILE = re.compile(r"^\d+\.(ply|json|vis\.npz)$")
+
+
+def check_apart(capture_root: Path, out: Path) -> None:
+    """Refuse an OUT inside the capture's data folders, or one that holds the capture: a step
+    writes and deletes files in OUT, which must not touch the capture's."""
+    capture, target = Path(capture_root).resolve(), Path(out).resolve()
+    if target == capture or target in capture.parents:
+        raise CaptureError(f"{out}: holds the capture {capture_root}: give another output folder")
+    for name in CAPTURE_DATA:
+        folder = capture / name
+        if target == folder or folder in target.parents:
+            raise CaptureError(
+                f"{out}: inside the capture's {name}/, which the output would change: give an "
+                f"output folder outside it (e.g. {capture_root}/../out)"
+            )
+
+
+def clear_meshes(out: Path) -> None:
+    """Delete the frames OUT/meshes holds (their .ply, .json, .vis.npz and temporaries), through
+    a symbolic link too, then the folder itself when it is a real, now empty, folder. Any
+    failure is raised, naming the file."""
+    folder = Path(out) / MESHES
+    if not folder.exists():
+        return
+    remove_temporaries(folder)
+    for path in sorted(folder.iterdir()):
+        if _FRAME_FILE.match(path.name):
+            path.unlink()
+    if not folder.is_symlink() and not any(folder.iterdir()):
+        folder.rmdir()
 
 
 @contextmanager
@@ -43,14 +78,14 @@ def locked(out: Path) -> Iterator[None]:
 @contextmanager
 def restored_on_failure(out: Path, names: tuple[str, ...]) -> Iterator[list]:
     """Keep the files ``names`` of OUT as they are now, and put them back when the block fails
-    on bad input before it wrote an output: the block appends to the list it is given as it
-    writes outputs."""
+    (bad input, a bug, Ctrl-C) before it wrote an output: the block appends to the list it is
+    given as it writes outputs."""
     out = Path(out)
     saved = {name: (out / name).read_bytes() if (out / name).is_file() else None for name in names}
     written: list = []
     try:
         yield written
-    except (CaptureError, ReconError):
+    except BaseException:
         if not written:
             for name, data in saved.items():
                 if data is None:

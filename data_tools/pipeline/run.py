@@ -16,7 +16,6 @@ refused step changes nothing there.
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from collections.abc import Callable
@@ -33,7 +32,7 @@ from data_tools.files.skeleton import read_skeleton
 from data_tools.parallel.runner import check_scheduler
 from data_tools.pipeline.config import Execution, RunConfig
 from data_tools.pipeline.log import RunLog
-from data_tools.pipeline.outdir import locked, restored_on_failure
+from data_tools.pipeline.outdir import check_apart, clear_meshes, locked, restored_on_failure
 from data_tools.pipeline.recon_step import (
     FRAMES_RECORD,
     describe,
@@ -76,6 +75,7 @@ class Plan:
 
 def run_pipeline(capture_root: Path, out: Path, config: RunConfig, how: Execution) -> str:
     """Reconstruct and track; returns the summary to print."""
+    check_apart(capture_root, out)
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     plan = make_plan(capture_root, config)
     tables = config_tables(config)
@@ -120,6 +120,7 @@ def reconstruct_capture(
     """`mvcap recon`: the recon step alone. ``how.force`` redoes the frames that are complete
     and accepts other options than OUT's, after which OUT keeps only this step's frames.
     ``on_outcome`` is called with each frame's outcome and the frames selected."""
+    check_apart(capture_root, out)
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = select(_capture_with_masks(capture_root).frames, selection)
     tables = {"recon": toml.to_dict(options)}
@@ -155,6 +156,7 @@ def track_capture(
 ) -> str:
     """`mvcap track`: the tracking step alone, from ``meshes``; refuses to replace earlier
     tracking outputs without ``force``. Returns the summary to print."""
+    check_apart(capture_root, out)
     capture = load_capture(capture_root)
     skeleton = required_skeleton(capture)
     frames = tracked_frames(meshes, capture.frames)
@@ -184,7 +186,7 @@ def begin(
     one of the configuration's. ``same_capture``: OUT made from a capture at another path is
     another configuration (`mvcap recon` lets a capture move with its OUT)."""
     if _checked(out, capture_root if same_capture else None, tables, force).recon:
-        shutil.rmtree(out / MESHES, ignore_errors=True)
+        clear_meshes(out)
         (out / FRAMES_RECORD).unlink(missing_ok=True)
     write_tables(out, tables)
     update_state(out, capture=str(capture_root))
@@ -229,7 +231,12 @@ def _reconstruct(
     if first.status == "skipped":
         raise CaptureError(f"frame {first.frame}, which tracking starts from: {first.reason}")
     skipped = [o for o in outcomes if o.status == "skipped"]
-    return [line, *(f"skipped      {o.frame}: {o.reason}" for o in skipped)]
+    partial = [o for o in outcomes if o.status == "done" and o.reason]
+    return [
+        line,
+        *(f"skipped      {o.frame}: {o.reason}" for o in skipped),
+        *(f"cameras      {o.frame}: {o.reason}" for o in partial),
+    ]
 
 
 def _track(

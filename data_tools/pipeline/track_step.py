@@ -3,21 +3,19 @@ only when what it reads changed (the fingerprint of its inputs in OUT/run.json).
 
 from __future__ import annotations
 
-import hashlib
-import json
 from collections.abc import Callable
 from pathlib import Path
 
 from data_tools.errors import CaptureError
 from data_tools.files import toml
+from data_tools.files.digest import file_digest, value_digest
 from data_tools.files.skeleton import skeleton_to_dict
 from data_tools.files.track import read_track
 from data_tools.pipeline.record import read_state, update_state, write_tables
-from data_tools.track.outputs import write_outputs
+from data_tools.track.outputs import output_digests, write_outputs
 from data_tools.track.sequence import track_sequence
 from data_tools.track.settings import TrackSettings
 from data_tools.track.summary import track_summary
-from recon.mesh_io import MeshFormatError, read_ply
 from tracking.skeleton import Skeleton
 from tracking.solver import FitResult
 from tracking.tracker import TrackedFrame
@@ -39,10 +37,10 @@ def track_step(
     are complete. OUT must be locked by the caller.
     """
     tracker = track_sequence(skeleton, folder, frames, settings, on_frame, on_fit)
-    update_state(out, track_inputs=None)
+    update_state(out, track_inputs=None, track_outputs=None)
     write_tables(out, {"track": toml.to_dict(settings)})
     write_outputs(out, tracker, frames, settings.fps)
-    update_state(out, track_inputs=fingerprint)
+    update_state(out, track_inputs=fingerprint, track_outputs=output_digests(out))
     return track_summary(tracker, frames, out).splitlines()
 
 
@@ -50,36 +48,34 @@ def track_fingerprint(
     folder: Path, skeleton: Skeleton, frames: list[str], settings: TrackSettings
 ) -> str:
     """SHA-256 of everything the tracking step reads: settings, skeleton, frames, meshes."""
-    digest = hashlib.sha256()
+    meshes = {
+        frame: file_digest(path) if path.is_file() else "missing"
+        for frame in frames
+        for path in [Path(folder) / f"{frame}.ply"]
+    }
     header = {
         "settings": toml.to_dict(settings),
         "skeleton": skeleton_to_dict(skeleton),
         "frames": frames,
     }
-    digest.update(json.dumps(header, sort_keys=True).encode())
-    for frame in frames:
-        path = folder / f"{frame}.ply"
-        digest.update(frame.encode())
-        digest.update(_file_digest(path) if path.is_file() else b"missing")
-    return digest.hexdigest()
-
-
-def _file_digest(path: Path) -> bytes:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(chunk)
-    return digest.digest()
+    return value_digest({**header, "meshes": meshes})
 
 
 def is_current(out: Path, frames: list[str], fingerprint: str) -> bool:
     """Whether OUT's tracking outputs were made from the inputs ``fingerprint`` describes and
-    are whole: track.json covers ``frames``, model/ and motion.bvh are readable."""
-    if read_state(out).get("track_inputs") != fingerprint:
+    are the files that step wrote (their digests in run.json), covering ``frames``."""
+    state = read_state(out)
+    if state.get("track_inputs") != fingerprint:
+        return False
+    return outputs_hold(out, frames, state.get("track_outputs"))
+
+
+def outputs_hold(folder: Path, frames: list[str], recorded: dict | None) -> bool:
+    """Whether the tracking outputs in ``folder`` are those whose digests were ``recorded``
+    and their track.json covers ``frames``."""
+    if not recorded or output_digests(folder) != recorded:
         return False
     try:
-        tracked = read_track(out / "track.json").frames
-        read_ply(out / "model" / "model.ply")
-    except (CaptureError, MeshFormatError, OSError):
+        return read_track(Path(folder) / "track.json").frames == frames
+    except CaptureError:
         return False
-    return tracked == frames and (out / "motion.bvh").is_file()

@@ -1,9 +1,13 @@
-"""The files one reconstructed frame leaves in ``OUT/meshes``, each written atomically, the PLY
-last so that its presence marks a complete frame:
+"""The files one reconstructed frame leaves in ``OUT/meshes``, each written atomically:
 
     <frame>.vis.npz   cameras (C,) str, visibility (N, C) bool
-    <frame>.json      per-stage seconds, counts, voxel size, cameras left out
     <frame>.ply       vertices, faces, normals, zncc (float), n_views (int)
+    <frame>.json      per-stage seconds, counts, voxel size, cameras left out, and its
+                      provenance: the digests of its inputs and calibration
+                      (:mod:`.provenance`) and of the two files above
+
+The record is written last: a frame is complete, and may be kept, only when its record names
+the current inputs and the bytes of the PLY and the visibility it describes.
 """
 
 from __future__ import annotations
@@ -16,7 +20,9 @@ import numpy as np
 
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import write_bytes
-from data_tools.files.jsonio import read_json, write_json
+from data_tools.files.digest import folder_digests
+from data_tools.files.jsonio import write_json
+from data_tools.files.schema import FrameRecord, read_validated
 from data_tools.reconstruction.frame import ReconstructedFrame
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
 
@@ -27,13 +33,17 @@ class PickledData(CaptureError):
     """A file that holds pickled Python objects, which mvcap never writes and never loads."""
 
 
-def write_frame(out: Path, result: ReconstructedFrame, camera_names: list[str]) -> None:
-    """Write the frame's files under ``out/meshes`` (the PLY last)."""
+def write_frame(
+    out: Path, result: ReconstructedFrame, camera_names: list[str], inputs: str, calibration: str
+) -> None:
+    """Write the frame's files under ``out/meshes``, the record with the digests of its
+    ``inputs``, ``calibration`` and files last."""
     folder = Path(out) / MESHES
     folder.mkdir(parents=True, exist_ok=True)
     buffer = io.BytesIO()
     np.savez_compressed(buffer, cameras=np.array(camera_names), visibility=result.visibility)
     write_bytes(folder / f"{result.frame}.vis.npz", buffer.getvalue())
+    write_ply(folder / f"{result.frame}.ply", result.mesh)
     zncc = result.mesh.attributes["zncc"]
     write_json(
         folder / f"{result.frame}.json",
@@ -44,27 +54,46 @@ def write_frame(out: Path, result: ReconstructedFrame, camera_names: list[str]) 
             "voxel": result.voxel,
             "mean_zncc": float(zncc[zncc > -1].mean()) if (zncc > -1).any() else None,
             "cameras_left_out": list(result.left_out),
+            "why_left_out": list(result.why),
             "seconds": {k: round(v, 3) for k, v in result.seconds.items()},
+            "inputs": inputs,
+            "calibration": calibration,
+            "outputs": folder_digests(folder, _outputs(result.frame)),
         },
     )
-    write_ply(folder / f"{result.frame}.ply", result.mesh)
 
 
-def frame_complete(out: Path, frame: str) -> bool:
-    """Whether ``out/meshes`` holds a complete, readable result for ``frame``."""
+def frame_complete(out: Path, frame: str, inputs: str) -> bool:
+    """Whether ``out/meshes`` holds a complete, readable result for ``frame`` made from
+    ``inputs`` (:func:`.provenance.frame_inputs`): its record names them and the bytes of its
+    PLY and visibility."""
     folder = Path(out) / MESHES
     paths = [folder / f"{frame}{suffix}" for suffix in (".ply", ".vis.npz", ".json")]
     if not all(p.is_file() for p in paths):
         return False
     try:
-        mesh = read_ply(paths[0])
         _, visibility = read_visibility(paths[1])
-        read_json(paths[2])
+        record = read_validated(FrameRecord, paths[2], "a frame record")
+        if record.inputs != inputs or record.outputs != folder_digests(folder, _outputs(frame)):
+            return False
+        mesh = read_ply(paths[0])
     except PickledData:
         raise
     except (MeshFormatError, CaptureError):
         return False
     return "zncc" in mesh.attributes and len(visibility) == mesh.n_vertices
+
+
+def frame_calibration(meshes: Path, frame: str) -> str | None:
+    """The calibration digest ``<frame>.json`` records (``None`` without one)."""
+    path = Path(meshes) / f"{frame}.json"
+    return (
+        read_validated(FrameRecord, path, "a frame record").calibration if path.is_file() else None
+    )
+
+
+def _outputs(frame: str) -> tuple[str, str]:
+    return f"{frame}.ply", f"{frame}.vis.npz"
 
 
 def read_visibility(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -108,8 +137,5 @@ def read_frame_records(meshes: Path, frames: list[str]) -> dict[str, dict]:
         path = Path(meshes) / f"{frame}.json"
         if not path.is_file():
             continue
-        record = read_json(path)
-        if not (isinstance(record, dict) and isinstance(record.get("seconds"), dict)):
-            raise CaptureError(f"{path}: expected an object with 'seconds' per stage")
-        records[frame] = record
+        records[frame] = read_validated(FrameRecord, path, "a frame record").model_dump()
     return records

@@ -2,8 +2,9 @@
 
 Frames are independent: each task loads the capture from a path every worker can read,
 reconstructs one frame and writes its files atomically (:mod:`.files`). Frames whose outputs
-are already complete are not submitted. A frame that fails on bad input (an empty mask, too
-few cameras) is reported and skipped; the others go on.
+are complete and made from the current inputs (:mod:`.provenance`) are not submitted. A
+frame that fails on bad input (an empty mask, too few cameras) is reported and skipped; the
+others go on.
 """
 
 from __future__ import annotations
@@ -19,13 +20,15 @@ from data_tools.parallel.runner import run_frames
 from data_tools.reconstruction.files import frame_complete, write_frame
 from data_tools.reconstruction.frame import reconstruct_frame
 from data_tools.reconstruction.options import ReconOptions
+from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
 from recon.errors import ReconError
 
 
 @dataclass(frozen=True)
 class FrameOutcome:
-    """What happened to one frame: ``status`` is ``done``, ``kept`` (complete before) or
-    ``skipped`` (with the ``reason``)."""
+    """What happened to one frame: ``status`` is ``done``, ``kept`` (complete, made from the
+    same inputs) or ``skipped``; ``reason``: why it was skipped, or for a frame done without
+    some cameras, which and why."""
 
     frame: str
     status: str
@@ -56,7 +59,10 @@ def reconstruct_frames(
     """
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = list(frames)
-    kept = [f for f in frames if not force and frame_complete(out, f)]
+    capture = _capture(capture_root, _signature(capture_root))
+    kept = [
+        f for f in frames if not force and frame_complete(out, f, frame_inputs(capture, f, options))
+    ]
     todo = [f for f in frames if f not in kept]
     outcomes = [FrameOutcome(f, "kept") for f in kept]
     for outcome in outcomes:
@@ -73,13 +79,15 @@ def _frame_task(frame: str, capture_root: Path, out: Path, options: ReconOptions
     """One frame, on whatever worker runs it; bad input skips the frame instead of failing."""
     try:
         capture = _capture(capture_root, _signature(capture_root))
+        inputs = frame_inputs(capture, frame, options)
         result = reconstruct_frame(capture, frame, options)
-        write_frame(out, result, capture.camera_names)
+        calibration = calibration_digest(capture.cameras)
+        write_frame(out, result, capture.camera_names, inputs, calibration)
     except (CaptureError, ReconError) as exc:
         return FrameOutcome(frame, "skipped", str(exc))
-    return FrameOutcome(
-        frame, "done", vertices=result.mesh.n_vertices, seconds=sum(result.seconds.values())
-    )
+    left_out = f"left out {'; '.join(result.why)}" if result.why else ""
+    seconds = sum(result.seconds.values())
+    return FrameOutcome(frame, "done", left_out, result.mesh.n_vertices, seconds)
 
 
 @functools.lru_cache(maxsize=4)
@@ -89,9 +97,11 @@ def _capture(root: Path, signature: tuple) -> Capture:
 
 
 def _signature(root: Path) -> tuple:
-    """Modification times of the capture's folders and calibration files: a long-lived worker
-    reloads a capture that was re-ingested or re-calibrated at the same path."""
-    names = ("calibration", "images", "masks", "intri.yml", "extri.yml", "skeleton.json")
-    return tuple(
-        (root / name).stat().st_mtime_ns if (root / name).exists() else 0 for name in names
-    )
+    """Modification times and sizes of the capture's calibration and skeleton files and of its
+    image and mask folders: a long-lived worker reloads a capture that was re-ingested or
+    re-calibrated at the same path (file contents are checked by the frames' digests)."""
+    files = [root / name for name in ("intri.yml", "extri.yml", "skeleton.json")]
+    for name in ("calibration", "images", "masks"):
+        folder = root / name
+        files += [folder, *sorted(folder.iterdir())] if folder.is_dir() else []
+    return tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in files if p.exists())

@@ -8,6 +8,7 @@ import numpy as np
 
 from data_tools.files.atomic import replaced_folder
 from data_tools.files.bvh import write_bvh
+from data_tools.files.digest import folder_digests
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import write_skeleton
 from data_tools.files.track import Track
@@ -18,11 +19,18 @@ from tracking.kinematics import local_rotations
 from tracking.tracker import TrackedFrame, Tracker
 
 OUTPUTS = ("track.json", "motion.bvh", "model")
+# The files of OUTPUTS whose digests a provenance record holds.
+OUTPUT_FILES = ("track.json", "motion.bvh", "model/model.ply", "model/skeleton.json")
 
 
 def existing_outputs(out: Path) -> list[str]:
     """The names of :data:`OUTPUTS` that ``out`` already holds."""
     return [name for name in OUTPUTS if (Path(out) / name).exists()]
+
+
+def output_digests(out: Path) -> dict[str, str] | None:
+    """Digests of :data:`OUTPUT_FILES` in ``out`` (``None`` when one is missing)."""
+    return folder_digests(out, OUTPUT_FILES)
 
 
 def write_outputs(out: Path, tracker: Tracker, frames: list[str], fps: float) -> None:

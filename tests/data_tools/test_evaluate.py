@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -198,3 +199,40 @@ def test_eval_bad_input_is_one_line(run, tmp_path, capsys):
     assert "expected some of icp,rho_c,rho_p,full" in _one_line_error(capsys)
     assert main(["eval", str(out), "--methods", "icp"]) == 1
     assert "--methods needs the capture" in _one_line_error(capsys)
+
+
+def test_methods_are_reused_only_while_made_from_the_same_inputs(run, tmp_path, capsys, dead_pid):
+    """methods/<name>/ is kept while its provenance holds (same meshes, skeleton, settings,
+    its files unchanged); other meshes, a damaged folder or a killed eval's half-written one
+    are redone or removed (issue 16, item 3e)."""
+    capture, made = run
+    out = tmp_path / "out"
+    shutil.copytree(made, out)
+    shutil.rmtree(out / "methods", ignore_errors=True)  # an earlier test's
+    argv = ["eval", str(out), "--gt", str(capture / "ground_truth"), "--methods", "icp"]
+    assert main(argv) == 0
+    assert "reusing" not in capsys.readouterr().out
+    record = json.loads((out / "methods" / "icp" / "provenance.json").read_text())
+    assert set(record["outputs"]) == {
+        "track.json",
+        "motion.bvh",
+        "model/model.ply",
+        "model/skeleton.json",
+    }
+    assert main(argv) == 0
+    assert "eval: method icp: reusing" in capsys.readouterr().out
+    other = tmp_path / "other"
+    argv_other = ["recon", str(capture), str(other), "--voxel", "0.12", "--no-refine", "--quiet"]
+    assert main([*argv_other, "--frames", "2"]) == 0
+    for suffix in (".ply", ".vis.npz", ".json"):
+        shutil.copy(other / "meshes" / f"000008{suffix}", out / "meshes" / f"000008{suffix}")
+    assert main(argv) == 0
+    assert "reusing" not in capsys.readouterr().out
+    (out / "methods" / "icp" / "motion.bvh").unlink()
+    leftover = out / "methods" / f".icp.partial-{dead_pid}"
+    leftover.mkdir()
+    (leftover / "track.json").write_text("{")
+    assert main(argv) == 0
+    assert "reusing" not in capsys.readouterr().out
+    assert sorted(p.name for p in (out / "methods").iterdir()) == ["icp"]
+    assert (out / "methods" / "icp" / "motion.bvh").is_file()

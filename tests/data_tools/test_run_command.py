@@ -9,11 +9,13 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import pytest
 
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
 from data_tools.files.toml import dumps, read_toml
+from data_tools.pipeline.record import update_state
 
 # Six frames at 3 cm: about half a second each, long enough to kill a run between frames.
 RUN = ["--voxel", "0.03", "--quiet"]
@@ -113,7 +115,9 @@ def test_broken_frames_are_redone(reference, capture, tmp_path, capsys):
     assert_same_results(out, reference)
 
 
-def test_changed_mesh_reruns_tracking(reference, capture, tmp_path, capsys):
+def test_a_frame_made_with_other_options_is_redone(reference, capture, tmp_path, capsys):
+    """A frame's files copied from a run at another voxel are not kept: its record names other
+    inputs (issue 16, item 3a)."""
     out = tmp_path / "out"
     shutil.copytree(reference, out)
     other = tmp_path / "other"
@@ -125,7 +129,106 @@ def test_changed_mesh_reruns_tracking(reference, capture, tmp_path, capsys):
     capsys.readouterr()
     assert main(["run", str(capture), str(out), "--workers", "1", *RUN]) == 0
     said = capsys.readouterr().out
-    assert "0 reconstructed, 6 kept" in said and "tracked      6 frames" in said
+    assert "1 reconstructed, 5 kept" in said and "track        kept" in said
+    assert_same_results(out, reference)
+
+
+def _moved(capture: Path, reference: Path, tmp_path: Path) -> tuple[Path, Path]:
+    """Copies of the capture and of its run, the run's record pointed at the copy."""
+    cap, out = tmp_path / "cap", tmp_path / "out"
+    shutil.copytree(capture, cap)
+    shutil.copytree(reference, out)
+    update_state(out, capture=str(cap.resolve()))
+    return cap, out
+
+
+def test_changed_masks_or_images_redo_their_frames_and_tracking(
+    reference, capture, tmp_path, capsys
+):
+    """Editing the capture after a run: the frames whose masks or images changed are redone
+    (item 3d), and the tracking with them, the others kept byte for byte."""
+    cap, out = _moved(capture, reference, tmp_path)
+    mask = cap / "masks" / "cam02" / "000007.png"
+    levels = cv2.imread(str(mask), cv2.IMREAD_GRAYSCALE)
+    levels[:, : levels.shape[1] // 2] = 0
+    cv2.imwrite(str(mask), levels)
+    image = cap / "images" / "cam04" / "000009.png"
+    cv2.imwrite(str(image), 255 - cv2.imread(str(image)))
+    kept = {f: (out / "meshes" / f"{f}.ply").read_bytes() for f in ("000004", "000008")}
+    capsys.readouterr()
+    assert main(["run", str(cap), str(out), "--workers", "1", *RUN]) == 0
+    said = capsys.readouterr().out
+    assert "2 reconstructed, 4 kept" in said and "tracked      6 frames" in said
+    redone = (out / "meshes" / "000007.ply").read_bytes()
+    assert redone != (reference / "meshes" / "000007.ply").read_bytes()
+    assert kept == {f: (out / "meshes" / f"{f}.ply").read_bytes() for f in kept}
+    assert main(["run", str(cap), str(out), "--workers", "1", *RUN]) == 0
+    assert "0 reconstructed, 6 kept" in capsys.readouterr().out
+
+
+def test_tracking_by_another_method_is_not_kept(reference, capture, tmp_path, capsys):
+    """`track --method icp --force` into a run's OUT, then `run`: refused, as the [track] table
+    differs; with --force the tracking is redone with the run's method (item 3b). A hand-edited
+    motion.bvh is not kept either (its digest is in run.json)."""
+    out = tmp_path / "out"
+    shutil.copytree(reference, out)
+    assert main(["track", str(capture), str(out), "--method", "icp", "--force", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["run", str(capture), str(out), "--workers", "1", *RUN]) == 1
+    assert "track.tracker.method: 'icp' before, 'full' now" in capsys.readouterr().err
+    assert main(["run", str(capture), str(out), "--workers", "1", "--force", *RUN]) == 0
+    assert "tracked      6 frames" in capsys.readouterr().out
+    assert read_json(out / "track.json")["tracker"]["method"] == "full"
+    with (out / "motion.bvh").open("a") as fh:
+        fh.write("\n")
+    assert main(["run", str(capture), str(out), "--workers", "1", *RUN]) == 0
+    assert "tracked      6 frames" in capsys.readouterr().out
+    assert_same_results(out, reference)
+
+
+def test_meshes_behind_a_symbolic_link_are_replaced_through_it(
+    reference, capture, tmp_path, capsys
+):
+    """OUT/meshes a link to another disk: another configuration with --force deletes the
+    frames through the link (not silently nothing, item 3c) and keeps the user's own files."""
+    out, elsewhere = tmp_path / "out", tmp_path / "disk" / "meshes"
+    shutil.copytree(reference, out)
+    elsewhere.parent.mkdir()
+    shutil.move(out / "meshes", elsewhere)
+    (out / "meshes").symlink_to(elsewhere)
+    (elsewhere / "notes.txt").write_text("mine")
+    argv = ["run", str(capture), str(out), "--workers", "1", "--voxel", "0.04", "--force"]
+    capsys.readouterr()
+    assert main([*argv, "--quiet"]) == 0
+    assert "6 reconstructed, 0 kept" in capsys.readouterr().out
+    assert (out / "meshes").is_symlink() and (elsewhere / "notes.txt").read_text() == "mine"
+    assert {read_json(p)["voxel"] for p in elsewhere.glob("0*.json")} == {0.04}
+
+
+def test_ctrl_c_on_a_local_cluster_is_one_line(capture, tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group) while two Dask workers reconstruct:
+    only mvcap's own line, not each worker's traceback (item 9)."""
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "data_tools.cli", "run", str(capture), str(out)]
+    run = subprocess.Popen(
+        [*argv, "--workers", "2", *RUN],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not list((out / "meshes").glob("*.ply")) and time.monotonic() < deadline:
+            assert run.poll() is None, "the run ended before it could be interrupted"
+            time.sleep(0.05)
+        os.killpg(run.pid, signal.SIGINT)
+        err = run.communicate(timeout=120)[1]
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+    assert run.returncode == 130
+    assert err == "mvcap run: interrupted\n"
 
 
 def test_invalid_track_output_reruns_tracking_only(reference, capture, tmp_path, capsys):
