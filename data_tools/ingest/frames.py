@@ -10,7 +10,8 @@ import numpy as np
 
 from data_tools.capture.load import IMAGE_SUFFIXES, load_calibration, load_capture
 from data_tools.errors import CaptureError
-from data_tools.files.images import write_image
+from data_tools.files.atomic import remove_temporaries
+from data_tools.files.images import read_image, write_image
 from data_tools.ingest.background import (
     Background,
     align_background,
@@ -23,6 +24,7 @@ from data_tools.ingest.sources import (
     PLATE_SUFFIXES,
     CameraSource,
     camera_sources,
+    check_in_step,
     common_frames,
     find_background,
 )
@@ -65,6 +67,9 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
     images it has.
     """
     root = Path(root)
+    for name in ("images", "masks"):
+        for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:
+            remove_temporaries(folder)
     if (root / "videos").is_dir():
         return _ingest_videos(root, options, log)
     if (root / "images").is_dir():
@@ -75,6 +80,7 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
 def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport]:
     cameras, _ = load_calibration(root, _video_sizes(root))
     sources = camera_sources(root, [c.name for c in cameras], options.offsets)
+    check_in_step(sources, options.stop)
     for cam, source in zip(cameras, sources):
         video = source.video
         if (video.width, video.height) != (cam.width, cam.height):
@@ -158,9 +164,7 @@ def load_background(camera: str, path: Path | None) -> Background:
             "one (or put your own masks in masks/)"
         )
     if path.suffix.lower() in PLATE_SUFFIXES:
-        plate = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if plate is None:
-            raise CaptureError(f"{path}: unreadable background plate")
+        plate = read_image(path, what="unreadable background plate")
         return background_from_plate(cv2.cvtColor(plate, cv2.COLOR_BGR2RGB))
     n = video_info(path).n_frames
     picks = np.unique(np.linspace(0, n - 1, min(n, _PLATE_SAMPLES)).astype(int))

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from data_tools.errors import CaptureError
+from data_tools.ingest.avi_index import damaged_frames
 from data_tools.ingest.video import VideoInfo, find_video, video_info
 
 PLATE_SUFFIXES = (".png", ".jpg", ".jpeg")
@@ -35,6 +36,69 @@ def camera_sources(root: Path, names: list[str], offsets: dict[str, int]) -> lis
             CameraSource(name, video_info(path), find_background(root, name), offsets.get(name, 0))
         )
     return sources
+
+
+def check_in_step(sources: list[CameraSource], stop: int | None) -> None:
+    """Refuse, before anything is written, a take video that lost frames before capture frame
+    ``stop`` (``None``: the end of the longest video): past the loss its frame k would be the
+    true frame k + lost, out of step with the other cameras.
+
+    A loss shows as a gap in the frame timestamps, as chunks missing where an AVI's index puts
+    them (which timestamps do not show: AVI numbers what it reads), or as fewer decoded frames
+    than the container lists, beyond the shortfall every camera has (a packed MPEG-4 AVI
+    decodes one or two frames fewer than it lists).
+    """
+    end = stop if stop is not None else max(s.video.n_frames - s.offset for s in sources)
+    for source, first, what in _losses(sources):
+        if first is None or first - source.offset < end:
+            _out_of_step(source, first, what)
+
+
+def _losses(sources: list[CameraSource]):
+    """``(source, first video frame not to trust or None where unknown, what)`` per loss; a
+    camera's shortfall is only reported where no loss was located."""
+    located = set()
+    for source in sources:
+        video = source.video
+        if video.gap is not None:
+            first, lost = video.gap
+            located.add(source.name)
+            yield source, first - 1, f"{lost} frame(s) are missing before video frame {first}"
+        avi = video.path.suffix.lower() == ".avi"
+        damaged = damaged_frames(video.path) if avi else None
+        if damaged:
+            span = f"{damaged[0]}-{damaged[-1]}" if len(damaged) > 1 else str(damaged[0])
+            what = f"video frame(s) {span} are damaged (not where the AVI index puts them)"
+            located.add(source.name)
+            yield source, damaged[0] - 1, what
+    listed = [s for s in sources if s.video.declared > 0]
+    usual = min((s.video.declared - s.video.n_frames for s in listed), default=0)
+    for source in (s for s in listed if s.name not in located):
+        video = source.video
+        short = video.declared - video.n_frames - usual
+        if short > 0:
+            where = None if video.path.suffix.lower() == ".avi" else video.n_frames
+            what = (
+                f"{short} of the {video.declared} frames its container lists do not decode "
+                "(the other cameras' videos decode all of theirs)"
+            )
+            yield source, where, what
+
+
+def _out_of_step(source: CameraSource, first: int | None, what: str) -> None:
+    """The one-line refusal for ``source``, with the ``--stop`` that keeps the frames before
+    video frame ``first`` (``None``: where the damage is, is not known)."""
+    if first is None:
+        advice = "repair or re-export the video (where the damage is, the file does not tell)"
+    else:
+        stop = max(first - source.offset, 0)
+        advice = (
+            f"repair or re-export the video, or ingest only the frames before with --stop {stop}"
+        )
+    raise CaptureError(
+        f"{source.video.path}: camera {source.name!r}: {what}, so its frames from there on "
+        f"cannot be matched with the other cameras': {advice}"
+    )
 
 
 def common_frames(sources: list[CameraSource], start: int, stop: int | None, stride: int) -> range:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,16 +13,31 @@ import numpy as np
 
 from data_tools.errors import CaptureError
 
+# FFmpeg's own messages about a damaged stream would fill stderr: mvcap reports the damage
+# itself, in one line (docs/robustness.md). Read when OpenCV first opens a video.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg")
 
 
 @dataclass(frozen=True)
 class VideoInfo:
+    """What one pass through a video tells.
+
+    Attributes:
+        n_frames: the frames that decode; ``declared``: those the container lists (0: it does
+            not say).
+        gap: ``(k, lost)`` when frame k's timestamp shows ``lost`` frames missing just before
+            it (a damaged stretch the decoder skipped), else ``None``.
+    """
+
     path: Path
     n_frames: int
     fps: float
     width: int
     height: int
+    declared: int = 0
+    gap: tuple[int, int] | None = None
 
 
 def find_video(folder: Path, stem: str) -> Path | None:
@@ -37,7 +53,7 @@ def find_video(folder: Path, stem: str) -> Path | None:
 
 
 def video_info(path: Path) -> VideoInfo:
-    """Size, rate and the number of frames that really decode.
+    """Size, rate, the number of frames that really decode and their timestamps' gaps.
 
     The container's frame count is often wrong by a few frames (it is for the uu recording),
     so the frames are counted by grabbing through the file once (remembered per file version).
@@ -56,14 +72,36 @@ def _video_info(path: Path, mtime_ns: int, size: int) -> VideoInfo:
         fps = float(capture.get(cv2.CAP_PROP_FPS))
         width = int(capture.get(cv2.CAP_PROP_FRAME_WIDTH))
         height = int(capture.get(cv2.CAP_PROP_FRAME_HEIGHT))
-        n = 0
+        declared = max(0, int(capture.get(cv2.CAP_PROP_FRAME_COUNT)))
+        stamps = []
         while capture.grab():
-            n += 1
+            stamps.append(capture.get(cv2.CAP_PROP_PTS))
     finally:
         capture.release()
-    if n == 0 or width <= 0:
+    if not stamps or width <= 0:
         raise CaptureError(f"{path}: no frames could be decoded")
-    return VideoInfo(Path(path), n, fps, width, height)
+    return VideoInfo(Path(path), len(stamps), fps, width, height, declared, _gap(stamps))
+
+
+def _gap(stamps: list[float]) -> tuple[int, int] | None:
+    """The first frame after which the timestamps stay ahead of the frame count: ``(k, lost)``
+    with ``lost`` frames missing before frame k, or ``None``.
+
+    Frames are counted in the median step between timestamps; a stamp repeated and one skipped
+    (the uu recording's packed MPEG-4 has such pairs) even out, a lost frame does not.
+    """
+    steps = np.diff(np.asarray(stamps, dtype=np.float64))
+    if len(steps) == 0 or not np.all(np.isfinite(steps)):
+        return None
+    step = np.median(steps[steps > 0]) if (steps > 0).any() else 0.0
+    if step <= 0:
+        return None
+    ahead = np.rint((np.asarray(stamps) - stamps[0]) / step) - np.arange(len(stamps))
+    if ahead[-1] < 1:
+        return None
+    settled = np.nonzero(ahead < ahead[-1])[0]  # the last frame not yet as far ahead
+    first = int(settled[-1]) + 1 if len(settled) else 0
+    return first, int(ahead[-1])
 
 
 def read_frames(path: Path, indices: Iterable[int]) -> Iterator[tuple[int, np.ndarray]]:

@@ -8,8 +8,10 @@ import pytest
 
 from data_tools.capture.load import load_capture
 from data_tools.cli import main
+from data_tools.errors import CaptureError
 from data_tools.ingest.background import align_background, background_from_frames
 from data_tools.ingest.masks import foreground_mask
+from data_tools.ingest.sources import CameraSource, check_in_step
 from data_tools.ingest.video import read_frames, video_info
 from data_tools.synth.body import Pose
 from data_tools.synth.cameras import look_at
@@ -23,13 +25,13 @@ from recon.visual_hull import visual_hull
 SIZE = (160, 120)
 
 
-def _square_video(path, n_frames, lead):
+def _square_video(path, n_frames, lead, noise=1.5):
     """Frame k shows a bright square whose position encodes k - lead (none for lead > k), on
-    a noisy grey room, through the same lossy codec as a real camera."""
+    a grey room with ``noise`` (grey levels), through the same lossy codec as a real camera."""
     rng = np.random.default_rng(n_frames)
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25, SIZE)
     for k in range(n_frames):
-        frame = np.clip(rng.normal(90, 1.5, (SIZE[1], SIZE[0], 3)), 0, 255).astype(np.uint8)
+        frame = np.clip(rng.normal(90, noise, (SIZE[1], SIZE[0], 3)), 0, 255).astype(np.uint8)
         n = k - lead
         if n >= 0:
             cv2.rectangle(frame, (10 + 12 * n, 40), (30 + 12 * n, 70), (250, 240, 30), -1)
@@ -105,6 +107,65 @@ def test_ingest_bad_input(square_capture, capsys, change, message):
 def test_offsets_naming_unknown_cameras_are_refused(square_capture, capsys):
     assert main(["ingest", str(square_capture), "--offsets", "cam7=1"]) == 1
     assert "--offsets names unknown cameras: cam7" in capsys.readouterr().err
+
+
+def _damage(path, size=20_000):
+    """Overwrite ``size`` bytes in the middle of ``path`` with zeros, as a bad block would."""
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + size] = bytes(size)
+    path.write_bytes(bytes(data))
+
+
+def test_a_damaged_stretch_of_one_video_is_refused_not_shifted(square_capture, capsys):
+    """20 kB of one camera's MJPG take destroyed: OpenCV decodes past the damage with the later
+    frames moved up (the hazard); ingest refuses in one line naming the camera and the frame
+    before anything is written, and ingests in step up to the --stop it suggests (item 1)."""
+    for name in ("cam00", "cam01"):  # 12 frames of about 15 kB
+        _square_video(square_capture / "videos" / f"{name}.avi", 12, 0, noise=12)
+        _square_video(square_capture / "background" / f"{name}.avi", 10, 99, noise=12)
+    video = square_capture / "videos" / "cam00.avi"
+    _damage(video)
+    decoded = [image for _, image in read_frames(video, range(video_info(video).n_frames))]
+    assert len(decoded) < 12  # frames are lost, and the last one decoded shows frame 11:
+    square = (decoded[-1][..., 0] < 100) & (decoded[-1][..., 2] > 200)
+    assert _square_column(square) == pytest.approx(11, abs=0.2)
+    assert main(["ingest", str(square_capture), "--quiet"]) == 1
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(f"mvcap ingest: error: {video}: camera 'cam00': video frame(s) ")
+    assert "damaged (not where the AVI index puts them)" in line
+    assert not (square_capture / "images").exists()
+    stop = int(line.rsplit("--stop ", 1)[1])
+    assert 3 < stop < len(decoded)
+    assert main(["ingest", str(square_capture), "--stop", str(stop), "--quiet"]) == 0
+    cap = load_capture(square_capture)
+    assert len(cap.frames) == stop
+    for frame in cap.frames:
+        for cam in cap.camera_names:
+            assert _square_column(cap.mask(cam, frame)) == pytest.approx(int(frame), abs=0.2)
+
+
+def test_h264_video_damaged_in_the_middle_is_refused(shared_data, tmp_path):
+    """A real H.264 take (pose2sim, 100 frames) with 20 kB destroyed mid-file decodes only up
+    to the damage; set beside an intact camera it is refused, naming the frame to stop at.
+    (OpenCV's build here cannot encode H.264, hence the recorded file.)"""
+    videos = tmp_path / "videos"
+    videos.mkdir()
+    for name in ("cam01", "cam02"):
+        shutil.copy(
+            shared_data / "pose2sim-demo" / "videos" / f"{name}.mp4", videos / f"{name}.mp4"
+        )
+    intact = [CameraSource(n, video_info(videos / f"{n}.mp4"), None) for n in ("cam01", "cam02")]
+    check_in_step(intact, None)
+    _damage(videos / "cam01.mp4")
+    damaged = [CameraSource("cam01", video_info(videos / "cam01.mp4"), None), intact[1]]
+    n = damaged[0].video.n_frames
+    assert 0 < n < 100
+    with pytest.raises(
+        CaptureError, match=rf"camera 'cam01': {100 - n} of the 100 frames .* --stop {n}$"
+    ):
+        check_in_step(damaged, None)
+    check_in_step(damaged, n)  # the frames before the damage are in step
 
 
 def test_masks_against_ground_truth_on_real_room_frames(shared_data, tmp_path):
