@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from data_tools.track.fit import check_fit
 from data_tools.track.observations import load_observation, model_from_mesh, read_mesh
 from data_tools.track.settings import TrackSettings
 from tracking.skeleton import Skeleton
@@ -30,7 +31,10 @@ def track_sequence(
     Returns:
         The tracker, holding the model and one result per frame.
     """
-    model = model_from_mesh(skeleton, read_mesh(folder / f"{frames[0]}.ply"))
+    first = Path(folder) / f"{frames[0]}.ply"
+    mesh = read_mesh(first)
+    check_fit(skeleton, mesh, first)
+    model = model_from_mesh(skeleton, mesh)
     tracker = Tracker(model, settings.options_for(model))
     tracker.on_fit = on_fit
     for frame in frames:
