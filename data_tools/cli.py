@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 import traceback
 
@@ -39,10 +41,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# A reader that stops early (`mvcap info CAP | head -1`) ends the command as it would any
+# Unix tool, quietly, with the status of a process that SIGPIPE ends.
+BROKEN_PIPE = 128 + signal.SIGPIPE
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
+    except BrokenPipeError:
+        _detach_stdout()
+        return BROKEN_PIPE
     except USER_ERRORS as exc:
         print(f"mvcap {args.command}: error: {exc}", file=sys.stderr)
     except OSError as exc:
@@ -60,6 +70,13 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
     return 1
+
+
+def _detach_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing it at exit does not fail once more."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 if __name__ == "__main__":

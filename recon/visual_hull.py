@@ -99,19 +99,23 @@ class _Rule:
 
 
 def visual_hull(
-    cameras: Sequence[Camera], masks: Sequence[np.ndarray], options: HullOptions = HullOptions()
+    cameras: Sequence[Camera],
+    masks: Sequence[np.ndarray],
+    options: HullOptions = HullOptions(),
+    max_voxels: int = _MAX_VOXELS,
 ) -> Hull:
     """The visual hull of ``masks`` (one ``(H, W) bool`` per camera, foreground True).
 
     Raises :class:`ReconError` for inconsistent input, silhouettes without a common volume, or a
-    voxel so small that the field would not fit in memory.
+    voxel so small that the fine grid would exceed ``max_voxels`` (the caller's memory budget;
+    the default is 1.6 GB of field), before that grid is allocated.
     """
     sils = _silhouettes(cameras, masks)
     min_views = _min_views(options, len(sils))
     centre = _rays_meeting_point(sils)
     voxel = _voxel(options, cameras, centre)
     lo, hi = _subject_box(sils, centre, voxel, min_views, options.max_misses)
-    grid = _fine_grid(lo, hi, voxel)
+    grid = _fine_grid(lo, hi, voxel, min(max_voxels, _MAX_VOXELS))
     rule = _Rule(options.max_misses, min_views, -voxel)
     field, exact = _dense_field(grid, _carve(sils, grid, _TOP_LEVEL, rule))
     _exact_at_surface(sils, grid, field, exact, rule)
@@ -173,9 +177,10 @@ def _subject_box(
     the centres of the voxels found inside, grown by one voxel (a feature thinner than that
     voxel that sticks out beyond them could be clipped).
     """
-    half = max(np.linalg.norm(s.camera.centre - centre) for s in sils)
+    half = max(float(np.linalg.norm(s.camera.centre - centre)) for s in sils)
     cell = 2**_SEARCH_TOP_LEVEL
-    n = min(_SEARCH_VOXELS, cell * math.ceil(2 * half / voxel / cell))
+    voxels = 2 * half / voxel  # inf for a voxel of a few femtometres
+    n = _SEARCH_VOXELS if voxels >= _SEARCH_VOXELS else cell * math.ceil(voxels / cell)
     voxel = 2 * half / n
     grid = Grid(centre - half + 0.5 * voxel, voxel, (n,) * 3)
     rule = _Rule(max_misses, min_views, -voxel)
@@ -218,15 +223,18 @@ def _rays_meeting_point(sils: list[Silhouette]) -> np.ndarray:
     return np.linalg.solve(normal_sum, rhs)
 
 
-def _fine_grid(lo: np.ndarray, hi: np.ndarray, voxel: float) -> Grid:
+def _fine_grid(lo: np.ndarray, hi: np.ndarray, voxel: float, max_voxels: int) -> Grid:
     """A grid of ``voxel`` over ``lo..hi``, each side a multiple of the top cell size."""
     cell = 2**_TOP_LEVEL
-    shape = np.maximum(np.ceil((hi - lo) / voxel / cell), 1).astype(np.int64) * cell
-    if np.prod(shape) > _MAX_VOXELS:
+    with np.errstate(over="ignore"):
+        sides = np.maximum(np.ceil((hi - lo) / voxel / cell), 1) * cell  # float: may be inf
+    if np.prod(sides) > max_voxels:
         raise ReconError(
-            f"a {voxel * 100:g} cm voxel needs {' x '.join(map(str, shape))} voxels for a "
-            f"{' x '.join(f'{s:.2f}' for s in hi - lo)} m subject: use a larger voxel"
+            f"a {voxel * 100:g} cm voxel needs {' x '.join(f'{n:.4g}' for n in sides)} voxels "
+            f"for a {' x '.join(f'{s:.2f}' for s in hi - lo)} m subject, more than the "
+            f"{max_voxels / 1e6:.3g} million that fit in the memory there is: use a larger voxel"
         )
+    shape = sides.astype(np.int64)
     origin = 0.5 * (lo + hi) - 0.5 * (shape - 1) * voxel
     return Grid(origin, voxel, tuple(shape))
 

@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 
 from data_tools.errors import CaptureError
+from data_tools.files.images import read_image
 from data_tools.files.skeleton import read_skeleton
 from recon.calibration import read_colmap, read_easymocap
 from recon.calibration.common import image_size
@@ -64,18 +65,22 @@ class Capture:
     def image(self, camera: str, frame: str) -> np.ndarray:
         """``(H, W, 3) uint8`` RGB image of ``camera`` at ``frame``."""
         path = self._path(self.image_paths, camera, frame)
-        image = _imread(path, cv2.IMREAD_COLOR)
+        image = read_image(path)
         self._check_size(path, camera, image)
         return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
     def mask(self, camera: str, frame: str) -> np.ndarray:
         """``(H, W) bool`` foreground mask (pixel value > 127)."""
+        return self.mask_levels(camera, frame) > 127
+
+    def mask_levels(self, camera: str, frame: str) -> np.ndarray:
+        """``(H, W) uint8`` grey levels of the mask file, as stored."""
         if self.mask_paths is None:
             raise CaptureError(f"{self.root}: the capture has no masks/ (run `mvcap ingest`)")
         path = self._path(self.mask_paths, camera, frame)
-        mask = _imread(path, cv2.IMREAD_GRAYSCALE)
+        mask = read_image(path, grey=True)
         self._check_size(path, camera, mask)
-        return mask > 127
+        return mask
 
     def _path(self, table: dict, camera: str, frame: str) -> Path:
         try:
@@ -200,14 +205,6 @@ def _check_header(path: Path, cam: Camera) -> None:
             f"{path}: image is {size[0]}x{size[1]} but camera {cam.name!r} is calibrated for "
             f"{cam.width}x{cam.height}"
         )
-
-
-def _imread(path: Path, flags: int) -> np.ndarray:
-    data = np.fromfile(path, dtype=np.uint8) if path.is_file() else None
-    image = cv2.imdecode(data, flags) if data is not None and data.size else None
-    if image is None:
-        raise CaptureError(f"{path}: unreadable or truncated image")
-    return image
 
 
 def _listing(items: list[str]) -> str:

@@ -6,8 +6,9 @@ from data_tools.errors import CaptureError
 
 
 def parse_slice(text: str, label: str = "--frames") -> slice:
-    """Python slice syntax over a list (``"A:B"``, ``"A:B:S"``, ``":5"``) or one index ``"N"``;
-    errors name the value as ``label`` (the flag or the configuration key it came from)."""
+    """Python slice syntax over a list (``"A:B"``, ``"A:B:S"``, ``":5"``) or one index ``"N"``,
+    with a positive step (frames stay in time order); errors name the value as ``label`` (the
+    flag or the configuration key it came from)."""
     parts = text.split(":")
     if len(parts) > 3:
         raise CaptureError(f"{label} {text!r}: expected A:B or A:B:S")
@@ -20,8 +21,12 @@ def parse_slice(text: str, label: str = "--frames") -> slice:
             raise CaptureError(f"{label}: empty selection")
         index = values[0]
         return slice(index, index + 1 if index != -1 else None)
-    if len(values) == 3 and values[2] == 0:
-        raise CaptureError(f"{label} {text!r}: step must not be zero")
+    if len(values) == 3 and values[2] is not None and values[2] < 1:
+        raise CaptureError(
+            f"{label} {text!r}: step must not be zero"
+            if values[2] == 0
+            else f"{label} {text!r}: step must be positive (frames are kept in time order)"
+        )
     return slice(*values)
 
 

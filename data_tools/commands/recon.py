@@ -44,7 +44,8 @@ def run(args) -> int:
         if outcome.status == "kept":
             say(f"{where} already complete")
         elif outcome.status == "done":
-            say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s")
+            note = f" ({outcome.reason})" if outcome.reason else ""
+            say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s{note}")
 
     outcomes = reconstruct_capture(args.capture, args.out, args.frames, options, how, progress)
     skipped = [o for o in outcomes if o.status == "skipped"]

@@ -8,6 +8,7 @@ match :data:`TEMPORARY`, which :func:`remove_temporaries` deletes on the next ru
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import shutil
@@ -17,7 +18,7 @@ from pathlib import Path
 
 from data_tools.errors import CaptureError
 
-TEMPORARY = re.compile(r"^\..+\.(tmp\d+|partial-\d+|old-\d+)$")
+TEMPORARY = re.compile(r"^\..+\.(?:tmp|partial-|old-)(\d+)$")
 
 
 def temporary_path(path: Path, kind: str = "tmp") -> Path:
@@ -33,6 +34,11 @@ def write_bytes(path: Path, data: bytes) -> None:
     try:
         tmp.write_bytes(data)
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        if exc.filename is None:  # a failed write (disk full) names no file
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -50,12 +56,19 @@ def replaced_folder(out: Path, force: bool) -> Iterator[Path]:
     An existing non-empty ``out`` is refused unless ``force``; with ``force`` it is replaced
     only after the new one is complete, so a failed run never destroys the previous result.
     """
-    out = Path(out)
+    shown, out = Path(out), Path(os.path.abspath(out))
     if out.exists() and not out.is_dir():
-        raise CaptureError(f"{out}: exists and is not a directory")
+        raise CaptureError(f"{shown}: exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not force:
-        raise CaptureError(f"{out}: directory is not empty (use --force to replace it)")
+        raise CaptureError(f"{shown}: directory is not empty (use --force to replace it)")
+    cwd = Path.cwd()
+    if out == cwd or out in cwd.parents:
+        raise CaptureError(
+            f"{shown}: holds the current directory, and the output folder is replaced as a "
+            "whole once complete: name a folder to create, e.g. ./capture"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
+    remove_temporaries(out.parent, of=out.name)
     tmp = temporary_path(out, "partial-")
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir()
@@ -71,15 +84,29 @@ def replaced_folder(out: Path, force: bool) -> Iterator[Path]:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def remove_temporaries(folder: Path) -> None:
-    """Delete the temporary files and folders that killed writers left in ``folder``."""
+def remove_temporaries(folder: Path, of: str | None = None) -> None:
+    """Delete the temporary files and folders that killed writers left in ``folder`` (those of
+    the file or folder named ``of`` only, when given); a temporary of a process that is still
+    running is its own and stays."""
     folder = Path(folder)
     if not folder.is_dir():
         return
     for path in folder.iterdir():
-        if not TEMPORARY.match(path.name):
+        match = TEMPORARY.match(path.name)
+        if not match or _running(int(match.group(1))):
+            continue
+        if of is not None and not path.name.startswith(f".{of}."):
             continue
         if path.is_dir() and not path.is_symlink():
             shutil.rmtree(path)
         else:
-            path.unlink()
+            path.unlink(missing_ok=True)
+
+
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists (this one included)."""
+    try:
+        os.kill(pid, 0)
+    except OSError as exc:
+        return exc.errno == errno.EPERM
+    return True

@@ -1,4 +1,10 @@
-"""Image files written atomically."""
+"""Image files: read as their pixels are stored, written atomically.
+
+One rule for every reader (capture images and masks, background plates, imported views): the
+pixels as stored, EXIF orientation ignored (OpenCV's ``IMREAD_IGNORE_ORIENTATION``), as the
+calibration describes the sensor's pixel grid and the size check (:mod:`recon.calibration.
+common`) reads the stored size. A JPEG a phone tagged "rotate 90" is therefore used unrotated.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,20 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from data_tools.errors import CaptureError
 from data_tools.files.atomic import write_bytes
+
+
+def read_image(path: Path, grey: bool = False, what: str = "unreadable or truncated image"):
+    """``(H, W, 3) uint8`` in OpenCV's BGR order (``grey``: ``(H, W) uint8``), the pixels as
+    stored; a :class:`CaptureError` saying ``what`` when the file cannot be decoded."""
+    path = Path(path)
+    data = np.fromfile(path, dtype=np.uint8) if path.is_file() else None
+    flags = (cv2.IMREAD_GRAYSCALE if grey else cv2.IMREAD_COLOR) | cv2.IMREAD_IGNORE_ORIENTATION
+    image = cv2.imdecode(data, flags) if data is not None and data.size else None
+    if image is None:
+        raise CaptureError(f"{path}: {what}")
+    return image
 
 
 def write_image(path: Path, image: np.ndarray, rgb: bool = True) -> None:

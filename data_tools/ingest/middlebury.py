@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from data_tools.errors import CaptureError
-from data_tools.files.images import write_image
+from data_tools.files.images import read_image, write_image
 from recon.calibration import read_middlebury_par, write_colmap_text
 from recon.camera import Camera
 from recon.errors import CalibrationError
@@ -80,9 +80,7 @@ def background_threshold(greys: list[np.ndarray], border: int = 8, share: float 
 
 
 def _read_rgb(path: Path) -> np.ndarray:
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if image is None:
-        raise CaptureError(f"{path}: missing or unreadable image")
+    image = read_image(path, what="missing or unreadable image")
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
 

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from typing import TypeVar
 
 from data_tools.errors import CaptureError
@@ -76,15 +79,31 @@ def local_cluster(workers: int):
     # One frame per process and one thread per frame: numpy's and Open3D's own thread pools
     # would otherwise oversubscribe the cores the workers already fill.
     threads = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        # The scheduler serves HTTP in any case: a free port, as 8787 may be another cluster's.
-        dashboard_address=":0",
-        silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
-        env=threads,
-    )
+    with _sigint_ignored():
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            # The scheduler serves HTTP in any case: a free port, as 8787 may be another's.
+            dashboard_address=":0",
+            silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
+            env=threads,
+        )
+
+
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """Ignore Ctrl-C while the worker processes start, so that they inherit that (an ignored
+    signal stays ignored in a child): Ctrl-C then reaches only this process, which stops the
+    run and closes the cluster, instead of every worker printing its traceback."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def check_scheduler(scheduler: str) -> None:
@@ -93,9 +112,16 @@ def check_scheduler(scheduler: str) -> None:
 
 
 def connect(scheduler: str):
-    """A client of the scheduler at ``scheduler`` once it has at least one worker."""
+    """A client of the scheduler at ``scheduler`` (``tcp://host:port`` or ``host:port``) once
+    it has at least one worker."""
     from dask.distributed import Client
 
+    scheme, _, rest = scheduler.rpartition("://")
+    if scheme not in ("", "tcp") or not rest:
+        raise CaptureError(
+            f"--scheduler {scheduler}: expected tcp://HOST:PORT (tls:// needs certificates "
+            "and ucx:// the UCX transport, neither of which mvcap sets up)"
+        )
     try:
         client = Client(scheduler, timeout="5s")
     except (OSError, ValueError) as exc:

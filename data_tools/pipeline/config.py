@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -86,14 +87,16 @@ def read_config(path: Path, capture_root: Path, out: Path) -> RunConfig:
 
 
 def check_paths(config: RunConfig, capture_root: Path, out: Path) -> None:
-    """Refuse a path of ``config`` that leads outside both the capture and OUT."""
-    roots = [Path(capture_root).resolve(), Path(out).resolve()]
+    """Refuse a path of ``config`` that leads outside both the capture and OUT. The paths are
+    compared as written (``..`` removed, links not followed): a symbolic link the user put in
+    the capture, such as skeleton.json, is theirs to follow, as `mvcap track` and `info` do."""
+    roots = [Path(os.path.abspath(capture_root)), Path(os.path.abspath(out))]
     named = {
         "run.skeleton": (config.run.skeleton, roots[0]),
         "run.logs": (config.run.logs, roots[1]),
     }
     for key, (value, base) in named.items():
-        path = (base / value).resolve()
+        path = Path(os.path.normpath(base / value))
         if not any(path == root or root in path.parents for root in roots):
             raise CaptureError(
                 f"{key} = {value!r} leads outside the capture and the output directory"

@@ -2,9 +2,11 @@
 refinement (volumetric graph cut), then per-vertex visibility and ZNCC on the final mesh.
 
 A camera whose mask is empty at a frame is left out of that frame (its segmentation failed or
-it does not see the subject; either way it says nothing about the shape): the frame is
-reconstructed from the others, and skipped (:class:`FrameSkipped`) when fewer than
-``ReconOptions.min_cameras`` remain.
+it does not see the subject; either way it says nothing about the shape), and so is one whose
+mask is (almost) all foreground, which carves nothing and would make the hull the whole volume
+the cameras surround: the frame is reconstructed from the others, and skipped
+(:class:`FrameSkipped`) when fewer than ``ReconOptions.min_cameras`` remain. Why each camera
+was left out is kept, naming the likely cause of an empty mask stored as 0/1.
 """
 
 from __future__ import annotations
@@ -16,12 +18,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_tools.capture.load import Capture
+from data_tools.reconstruction.memory import voxel_budget
 from data_tools.reconstruction.options import ReconOptions
 from recon.errors import ReconError
 from recon.graphcut import refine
 from recon.mesh import Mesh
 from recon.photo_consistency import mesh_photo_consistency
 from recon.visual_hull import visual_hull
+
+_FULL = 0.99  # a mask this much foreground carves nothing
 
 
 class FrameSkipped(ReconError):
@@ -38,7 +43,7 @@ class ReconstructedFrame:
         visibility: ``(N, C) bool`` over all the capture's cameras (False for those left out).
         voxel: the voxel size the hull was carved at, metres.
         seconds: wall time per stage (load, hull, refine, photo_consistency).
-        left_out: the cameras whose mask was empty at this frame.
+        left_out: the cameras left out at this frame; ``why``: the reason for each.
     """
 
     frame: str
@@ -47,6 +52,7 @@ class ReconstructedFrame:
     voxel: float
     seconds: dict
     left_out: tuple[str, ...] = ()
+    why: tuple[str, ...] = ()
 
 
 def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> ReconstructedFrame:
@@ -56,21 +62,21 @@ def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> Re
     """
     seconds = {}
     with _timed(seconds, "load"):
-        all_masks = [capture.mask(cam.name, frame) for cam in capture.cameras]
-        used = [i for i, mask in enumerate(all_masks) if mask.any()]
-        left_out = tuple(
-            cam.name for cam, mask in zip(capture.cameras, all_masks) if not mask.any()
-        )
+        levels = [capture.mask_levels(cam.name, frame) for cam in capture.cameras]
+        why = [_unusable(mask) for mask in levels]
+        used = [i for i, reason in enumerate(why) if not reason]
+        left_out = tuple(cam.name for cam, reason in zip(capture.cameras, why) if reason)
+        reasons = _grouped([(cam.name, r) for cam, r in zip(capture.cameras, why) if r])
         if len(used) < options.min_cameras:
             raise FrameSkipped(
-                f"{len(used)} of {len(all_masks)} cameras have foreground in their mask at this "
-                f"frame, {options.min_cameras} needed (empty: {', '.join(left_out)})"
+                f"{len(used)} of {len(levels)} cameras have a silhouette in their mask at this "
+                f"frame, {options.min_cameras} needed ({'; '.join(reasons)})"
             )
         cameras = [capture.cameras[i] for i in used]
-        masks = [all_masks[i] for i in used]
+        masks = [levels[i] > 127 for i in used]
         images = [capture.image(cam.name, frame) for cam in cameras]
     with _timed(seconds, "hull"):
-        hull = visual_hull(cameras, masks, options.hull)
+        hull = visual_hull(cameras, masks, options.hull, voxel_budget(options.refine))
     mesh = hull.mesh
     if options.refine:
         with _timed(seconds, "refine"):
@@ -79,9 +85,31 @@ def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> Re
         result = mesh_photo_consistency(mesh, cameras, images, options.visibility, options.zncc)
     mesh.attributes["zncc"] = result.zncc.astype(np.float32)
     mesh.attributes["n_views"] = result.n_views.astype(np.int32)
-    visibility = np.zeros((mesh.n_vertices, len(all_masks)), dtype=bool)
+    visibility = np.zeros((mesh.n_vertices, len(levels)), dtype=bool)
     visibility[:, used] = result.visibility
-    return ReconstructedFrame(frame, mesh, visibility, hull.volume.grid.voxel, seconds, left_out)
+    voxel = hull.volume.grid.voxel
+    return ReconstructedFrame(frame, mesh, visibility, voxel, seconds, left_out, reasons)
+
+
+def _grouped(named: list[tuple[str, str]]) -> tuple[str, ...]:
+    """``("empty mask: cam01, cam02", ...)``: the cameras by reason, in order of the first."""
+    cameras: dict[str, list[str]] = {}
+    for camera, reason in named:
+        cameras.setdefault(reason, []).append(camera)
+    return tuple(f"{reason}: {', '.join(names)}" for reason, names in cameras.items())
+
+
+def _unusable(levels: np.ndarray) -> str:
+    """Why a mask (``(H, W) uint8`` grey levels, foreground > 127) gives no silhouette, or
+    ``""`` when it does."""
+    foreground = levels > 127
+    if not foreground.any():
+        if levels.max() == 1:
+            return "empty mask: it holds only 0 and 1, and foreground is > 127 (store 0 and 255)"
+        return "empty mask"
+    if foreground.mean() >= _FULL:
+        return f"mask is at least {_FULL:.0%} foreground, no silhouette to carve"
+    return ""
 
 
 @contextmanager
