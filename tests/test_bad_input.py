@@ -15,7 +15,10 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+import resource
 import shutil
+import subprocess
+import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -224,6 +227,88 @@ def _both(*mutations: Callable[[Path], None]) -> Callable[[Path], None]:
 
 def _nothing(root: Path) -> None:
     pass
+
+
+def _videos(fourcc: str, suffix: str, damaged: str) -> Callable[[Path], None]:
+    """``cap/videos/<cam><suffix>``: 40 frames each (the camera's frame 0 under fresh noise,
+    encoded by OpenCV with ``fourcc``) and black ``background/`` plates; then 20 kB in the middle
+    of camera ``damaged``'s file overwritten with zeros, as a bad disk block would."""
+
+    def mutate(root: Path) -> None:
+        cap = root / "cap"
+        (cap / "videos").mkdir()
+        (cap / "background").mkdir()
+        rng = np.random.default_rng(1)
+        for folder in sorted((cap / "images").iterdir()):
+            image = cv2.imread(str(folder / "000000.png"))
+            height, width = image.shape[:2]
+            path = cap / "videos" / f"{folder.name}{suffix}"
+            writer = cv2.VideoWriter(
+                str(path), cv2.VideoWriter_fourcc(*fourcc), 25, (width, height)
+            )
+            assert writer.isOpened(), f"OpenCV cannot write {fourcc}"
+            for _ in range(40):
+                writer.write(cv2.add(image, rng.integers(0, 60, image.shape, dtype=np.uint8)))
+            writer.release()
+            cv2.imwrite(str(cap / "background" / f"{folder.name}.png"), np.zeros_like(image))
+        path = cap / "videos" / f"{damaged}{suffix}"
+        data = bytearray(path.read_bytes())
+        middle = len(data) // 2
+        data[middle : middle + 20_000] = bytes(20_000)
+        path.write_bytes(bytes(data))
+
+    return mutate
+
+
+def _track_file(edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    """``out/track.json`` for the skeleton's joints at frames 0-1, then ``edit`` on it."""
+
+    def mutate(root: Path) -> None:
+        joints = json.loads((root / "cap" / "skeleton.json").read_text())["joints"]
+        names = [j["name"] for j in joints]
+        record = {
+            "joints": names,
+            "parents": [names.index(j["parent"]) if j["parent"] else -1 for j in joints],
+            "frames": [
+                {"frame": f, "positions": [j["position"] for j in joints], "status": "ok"}
+                for f in FRAMES
+            ],
+            "tracker": {"method": "full"},
+        }
+        edit(record)
+        (root / "out" / "track.json").write_text(json.dumps(record))
+
+    return mutate
+
+
+def _eval_file(edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    """``out/eval.json`` as `mvcap eval` writes it for the meshes, then ``edit`` on it."""
+
+    def mutate(root: Path) -> None:
+        gt = root / "cap" / "ground_truth"
+        assert main(["eval", str(root / "out"), "--gt", str(gt), "--quiet"]) == 0
+        path = root / "out" / "eval.json"
+        record = json.loads(path.read_text())
+        edit(record)
+        path.write_text(json.dumps(record))
+
+    return mutate
+
+
+def _white_masks(frame: str) -> Callable[[Path], None]:
+    """Every camera's mask of ``frame`` all foreground."""
+
+    def mutate(root: Path) -> None:
+        for path in (root / "cap" / "masks").glob(f"*/{frame}.png"):
+            cv2.imwrite(str(path), np.full((72, 96), 255, np.uint8))
+
+    return mutate
+
+
+def _shifted_skeleton(dx: float) -> Callable[[Path], None]:
+    return _skeleton(
+        lambda joints: [j["position"].__setitem__(0, j["position"][0] + dx) for j in joints]
+    )
 
 
 # ---------------------------------------------------------------------------- the cases
@@ -548,6 +633,119 @@ CASES = [
         "--force",
     ),
     _case("track-fps-zero", TRACK + " --fps 0", _nothing, "--fps 0"),
+    _case("track-fps-inf", TRACK + " --fps inf", _nothing, "--fps inf"),
+    # OUT where it would break the capture (issue 16, item 2)
+    _case(
+        "recon-out-in-images",
+        "recon {cap} {cap}/images --no-refine --quiet",
+        _nothing,
+        "{cap}/images: inside the capture's images/",
+    ),
+    _case(
+        "run-out-in-masks",
+        "run {cap} {cap}/masks/cam00/runs --quiet",
+        _nothing,
+        "inside the capture's masks/",
+    ),
+    _case("recon-out-is-capture", "recon {cap} {cap} --quiet", _nothing, "holds the capture"),
+    _case("track-out-holds-capture", "track {cap} {root}", _nothing, "{root}: holds the capture"),
+    # a skeleton that does not fit the first mesh (item 4)
+    _case(
+        "track-skeleton-units-cm",
+        TRACK,
+        _edit_text("cap/skeleton.json", '"units": "m"', '"units": "cm"'),
+        "skeleton.json does not fit the first mesh {out}/meshes/000000.ply",
+        '"units"',
+    ),
+    _case(
+        "track-skeleton-5m-away",
+        TRACK,
+        _shifted_skeleton(5.0),
+        "skeleton.json does not fit the first mesh {out}/meshes/000000.ply",
+        "0 of 4 joints lie inside it",
+    ),
+    # files mvcap reads back, hand-edited (item 6)
+    _case(
+        "eval-track-parent-out-of-range",
+        "eval {out} --gt {cap}/ground_truth",
+        _track_file(lambda t: t["parents"].__setitem__(2, 99)),
+        "{out}/track.json: not a track file (parents.2: 99",
+    ),
+    _case(
+        "eval-track-frame-not-a-number",
+        "eval {out} --gt {cap}/ground_truth",
+        _track_file(lambda t: t["frames"][1].update(frame="abc")),
+        "{out}/track.json: not a track file (frames.1.frame",
+    ),
+    _case(
+        "eval-track-tracker-a-list",
+        "eval {out}",
+        _track_file(lambda t: t.update(tracker=[1, 2])),
+        "{out}/track.json: not a track file (tracker",
+    ),
+    _case(
+        "report-track-parent-out-of-range",
+        "report {out}",
+        _track_file(lambda t: t["parents"].__setitem__(2, 99)),
+        "{out}/track.json: not a track file (parents.2: 99",
+    ),
+    _case(
+        "report-track-frame-not-a-number",
+        "report {out}",
+        _track_file(lambda t: t["frames"][0].update(frame="abc")),
+        "{out}/track.json: not a track file (frames.0.frame",
+    ),
+    _case(
+        "report-eval-tracks-wrong-type",
+        "report {out}",
+        _eval_file(lambda e: e.update(tracks="x")),
+        "{out}/eval.json: not an eval.json of `mvcap eval` (tracks",
+    ),
+    _case(
+        "report-eval-path-leaves-out",
+        "report {out}",
+        _both(
+            _track_file(lambda t: None),
+            _eval_file(lambda e: e["tracks"]["track"].update(path="../../etc/passwd")),
+        ),
+        "{out}/eval.json",
+        "not a path inside OUT",
+    ),
+    _case(
+        "report-capture-of-another-run",
+        "report {out} --capture {root}/other",
+        _both(
+            _copy("cap", "other"),
+            _edit_text("other/calibration/cameras.txt", "1 PINHOLE 96 72 ", "1 PINHOLE 96 72 1"),
+        ),
+        "capture {root}/other: its cameras are not those {out}/meshes/000000.ply was made with",
+    ),
+    _case(
+        "recon-voxel-denormal",
+        RECON + " --voxel 1e-320 --frames 0",
+        _nothing,
+        "no frame reconstructed: frame 000000",
+        "use a larger voxel",
+    ),
+    _case(
+        "recon-scheduler-ucx",
+        RECON + " --scheduler ucx://127.0.0.1:8786",
+        _nothing,
+        "--scheduler ucx://127.0.0.1:8786: expected tcp://HOST:PORT",
+    ),
+    _case(
+        "recon-scheduler-tls",
+        RECON + " --scheduler tls://127.0.0.1:8786",
+        _nothing,
+        "--scheduler tls://127.0.0.1:8786: expected tcp://HOST:PORT",
+    ),
+    _case(
+        "recon-all-masks-white",
+        RECON + " --frames 0",
+        _white_masks("000000"),
+        "0 of 4 cameras have a silhouette",
+        "foreground, no silhouette to carve",
+    ),
     # eval, report
     _case("eval-out-not-found", "eval {root}/nowhere", _nothing, "{root}/nowhere"),
     _case("eval-gt-not-a-folder", "eval {out} --gt {root}/nowhere", _nothing, "--gt {root}"),
@@ -637,10 +835,33 @@ CASES = [
     _case("synth-tiny-resolution", "synth paper-cg {root}/new --resolution 8x8", _nothing, "8x8"),
     _case("synth-one-camera", "synth paper-cg {root}/new --cameras 1", _nothing, "--cameras 1"),
     _case(
+        "synth-frames-backwards",
+        "synth paper-cg {root}/new --frames 3::-1",
+        _nothing,
+        "--frames '3::-1': step must be positive",
+    ),
+    # a damaged stretch in one camera's video (item 1)
+    _case(
+        "ingest-mjpg-avi-damaged",
+        "ingest {cap}",
+        _videos("MJPG", ".avi", "cam02"),
+        "{cap}/videos/cam02.avi: camera 'cam02'",
+        "damaged",
+        "--stop",
+    ),
+    _case(
+        "ingest-mpeg4-mp4-damaged",
+        "ingest {cap}",
+        _videos("mp4v", ".mp4", "cam01"),
+        "{cap}/videos/cam01.mp4: camera 'cam01'",
+        "do not decode",
+        "--stop",
+    ),
+    _case(
         "unknown-scene",
         "synth paper-xx {root}/new",
         _nothing,
-        "argument scene: invalid choice: 'paper-xx'",
+        "invalid choice: 'paper-xx'",
         code=2,
     ),
 ]
@@ -684,6 +905,49 @@ def test_bad_input(case: Case, base: Path, tmp_path: Path, capfd):
     for expected in case.expect:
         assert expected.format(**names) in lines[0], err
     assert _tree_hashes(root) == before
+
+
+# ---------------------------------------------------------------------------- needing a process
+def _address_space(limit: int):
+    return lambda: resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+
+
+def test_a_voxel_too_fine_for_the_memory_is_refused_before_allocating(base, tmp_path):
+    """Under an address-space limit (``ulimit -v``) of 1.5 GB above what the interpreter and
+    its libraries take, a 2 mm voxel on this capture (about 80 million voxels, 8 GB with the
+    refinement) is refused in one line before the grid is allocated, not a MemoryError."""
+    import psutil
+
+    limit = psutil.Process().memory_info().vms + 1_500_000_000
+    argv = ["recon", base / "cap", tmp_path / "out", "--voxel", "0.002", "--frames", "0"]
+    result = subprocess.run(
+        [sys.executable, "-m", "data_tools.cli", *map(str, argv), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=_address_space(limit),
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1 and len(lines) == 1, result.stderr
+    assert "no frame reconstructed: frame 000000: a 0.2 cm voxel needs" in lines[0]
+    assert "that fit in the memory there is: use a larger voxel" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", ["synth paper-cg .", "import-middlebury {ring} ."])
+def test_the_current_directory_as_out_is_one_line(command, tmp_path, monkeypatch, capfd):
+    """OUT is replaced as a whole once complete, which the shell's own folder cannot be."""
+    _ring("1\nv0.png" + " 1 0 0 0 1 0 0 0 1" * 2 + " 0 0 1\n")(tmp_path)
+    empty = tmp_path / "here"
+    empty.mkdir()
+    monkeypatch.chdir(empty)
+    assert main(command.format(ring=tmp_path / "ring").split()) == 1
+    lines = capfd.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and ".: holds the current directory" in lines[0], lines
+    assert list(empty.iterdir()) == [] and sorted(p.name for p in tmp_path.iterdir()) == [
+        "here",
+        "ring",
+    ]
 
 
 # ---------------------------------------------------------------------------- safety

@@ -139,3 +139,27 @@ def test_broken_captures_fail_with_one_line_naming_the_file(capture_copy, damage
     with pytest.raises(CaptureError, match=message) as info:
         load_capture(capture_copy)
     assert "\n" not in str(info.value)
+
+
+def test_exif_orientation_is_ignored_in_info_and_recon_alike(capture_copy, tmp_path):
+    """A JPEG tagged "rotate 90" (EXIF orientation 6) is used as its pixels are stored, as the
+    size check reads it: `info` and `recon` agree, and recon reconstructs the frame."""
+    from PIL import Image
+
+    for cam in ("cam00", "cam02"):
+        png = capture_copy / "images" / cam / "000001.png"
+        stored = Image.open(png).convert("RGB")
+        exif = Image.Exif()
+        exif[0x0112] = 6
+        stored.save(png.with_suffix(".jpg"), quality=95, exif=exif)
+        png.unlink()
+    jpeg = capture_copy / "images" / "cam00" / "000001.jpg"
+    capture = load_capture(capture_copy)
+    image = capture.image("cam00", "000001")
+    assert image.shape == (48, 64, 3)
+    as_stored = np.asarray(Image.open(jpeg).convert("RGB")).astype(int)  # PIL does not rotate
+    assert np.abs(image.astype(int) - as_stored).max() <= 2  # two JPEG decoders
+    out = tmp_path / "out"
+    argv = ["recon", str(capture_copy), str(out), "--no-refine", "--voxel", "0.05", "--quiet"]
+    assert main(argv) == 0
+    assert (out / "meshes" / "000001.ply").is_file()

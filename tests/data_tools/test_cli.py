@@ -1,3 +1,7 @@
+import os
+import re
+import resource
+import signal
 import subprocess
 import sys
 
@@ -69,3 +73,43 @@ def test_synth_never_overwrites_without_force(tmp_path, capsys):
     assert main([*args, "--force"]) == 0
     assert not (out / "precious.txt").exists() and (out / "skeleton.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cap"]  # no partial or old copies
+
+
+# ---------------------------------------------------------------- the process (issue 16, item 9)
+def test_a_reader_that_stops_early_ends_the_command_quietly(paper_cg_small):
+    """`mvcap info CAP | head -0`: the pipe is closed before mvcap writes; like any Unix tool it
+    exits quietly with the status SIGPIPE gives (141), no "error: Broken pipe"."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        result = subprocess.run(
+            [*MVCAP, "info", str(paper_cg_small)], stdout=write, stderr=subprocess.PIPE, timeout=300
+        )
+    finally:
+        os.close(write)
+    assert result.returncode == 128 + signal.SIGPIPE
+    assert result.stderr == b""
+
+
+def _limit_file_size(limit: int):
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+def test_a_write_that_fails_names_its_file(tmp_path):
+    """A file-size limit (``ulimit -f``) makes writes fail as a full disk does, after the file
+    is opened; the error line names the file, and OUT is not created."""
+    out = tmp_path / "cap"
+    args = ["synth", "paper-cg", out, "--resolution", "64x48", "--cameras", "2", "--frames", "0"]
+    result = subprocess.run(
+        [*MVCAP, *map(str, args), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=_limit_file_size(4096),
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1 and len(lines) == 1, result.stderr
+    assert re.match(
+        rf"mvcap synth: error: {re.escape(str(tmp_path))}/\S+: File too large$", lines[0]
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

@@ -110,3 +110,17 @@ def test_differences_ignore_the_log_folder_only():
     assert differences(a, b) == ["recon.refine"]
     c = to_dict(RunConfig(track=TrackSettings(tau_c=0.02)))
     assert differences(a, c) == ["track.tau_c"]
+
+
+def test_a_skeleton_that_is_a_symbolic_link_in_the_capture_is_accepted(tmp_path):
+    """A link the user put in the capture is theirs to follow, as `track` and `info` do (issue
+    16, item 9); a path written to climb out (``..``) is still refused."""
+    capture, elsewhere = tmp_path / "capture", tmp_path / "skeletons"
+    capture.mkdir()
+    elsewhere.mkdir()
+    (elsewhere / "t0.json").write_text("{}")
+    (capture / "skeleton.json").symlink_to(elsewhere / "t0.json")
+    check_paths(RunConfig(), capture, tmp_path / "out")
+    climbing = RunOptions(skeleton="sub/../../skeletons/t0.json")
+    with pytest.raises(CaptureError, match=r"run\.skeleton = .* leads outside"):
+        check_paths(RunConfig(run=climbing), capture, tmp_path / "out")

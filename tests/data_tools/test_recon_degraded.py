@@ -89,7 +89,7 @@ def test_a_frame_with_one_usable_mask_is_skipped_and_reported(capture, tmp_path,
     assert main(["recon", str(cap), str(out), "--no-refine", "--voxel", VOXEL, "--quiet"]) == 0
     said = capsys.readouterr()
     assert said.err == ""
-    assert "recon: skipped frame 000000: 1 of 12 cameras have foreground" in said.out
+    assert "recon: skipped frame 000000: 1 of 12 cameras have a silhouette" in said.out
     assert not (out / "meshes" / "000000.ply").exists()
     assert read_ply(out / "meshes" / "000001.ply").n_vertices > 100
     record = read_json(out / "recon.json")
@@ -141,3 +141,21 @@ def test_rerun_keeps_frames_and_other_options_need_force(capture, clean, tmp_pat
     assert read_toml(out / "config.toml")["recon"]["hull"]["voxel"] == 0.06
     assert [f["frame"] for f in record["frames"]] == ["000000"]  # 000001 was made otherwise
     assert read_json(out / "meshes" / "000000.json")["voxel"] == pytest.approx(0.06)
+
+
+def test_masks_stored_as_0_and_1_are_left_out_saying_why(capture, tmp_path, capsys):
+    """A camera whose mask file holds 0/1 instead of 0/255 reads as empty (foreground is
+    > 127); the frame is made from the others and the output says that 0/1 is the cause."""
+    cap, out = tmp_path / "cap", tmp_path / "out"
+    shutil.copytree(capture, cap)
+    path = cap / "masks" / "cam04" / "000001.png"
+    cv2.imwrite(str(path), (cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) > 127).astype(np.uint8))
+    capsys.readouterr()
+    assert main(["recon", str(cap), str(out), "--no-refine", "--voxel", VOXEL]) == 0
+    said = capsys.readouterr().out
+    assert "frame 000001 (2/2)" in said and "left out empty mask: it holds only 0 and 1" in said
+    record = read_json(out / "meshes" / "000001.json")
+    assert record["cameras_left_out"] == ["cam04"]
+    assert record["why_left_out"] == [
+        "empty mask: it holds only 0 and 1, and foreground is > 127 (store 0 and 255): cam04"
+    ]

@@ -251,3 +251,21 @@ def test_render_of_a_square_facing_the_view():
     centre = image[image.shape[0] // 2, image.shape[1] // 2]
     np.testing.assert_allclose(centre, [0.2, 0.4, 0.8], atol=1e-3)  # faces the eye: full light
     assert image.shape[0] < 64 and (image[0, 0] == 1).all()  # cropped, white around
+
+
+def test_a_camera_named_with_a_dollar_sign_is_drawn_as_given(tmp_path, capfd):
+    """Matplotlib reads the text between two "$" as mathtext: "cam$_$1" is no formula, and used
+    to end the report in an internal error (issue 16, item 6). Names are now drawn as written."""
+    cap, out = tmp_path / "cap", tmp_path / "out"
+    args = ["synth", "paper-cg", str(cap), "--frames", "0:1", "--cameras", "3"]
+    assert main([*args, "--resolution", "96x72", "--quiet"]) == 0
+    images = cap / "calibration" / "images.txt"
+    images.write_text(images.read_text().replace(" cam01", " cam$_$1"))
+    for folder in ("images", "masks"):
+        (cap / folder / "cam01").rename(cap / folder / "cam$_$1")
+    argv = ["recon", str(cap), str(out), "--no-refine", "--voxel", "0.05", "--quiet"]
+    assert main(argv) == 0
+    capfd.readouterr()
+    assert main(["report", str(out), "--capture", str(cap)]) == 0
+    assert capfd.readouterr().err == ""
+    assert "camera_layout.png" in assert_self_contained(out)
