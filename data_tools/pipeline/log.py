@@ -7,6 +7,7 @@ that fails logs the error as its last line.
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -30,7 +31,7 @@ class RunLog:
         logger = logging.getLogger(f"mvcap.run.{path.stem}")
         logger.propagate = False
         logger.setLevel(logging.INFO)
-        handler = logging.FileHandler(path, encoding="utf-8")
+        handler = _FileHandler(path, encoding="utf-8")
         handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
         logger.addHandler(handler)
         log = cls(path, logger)
@@ -54,6 +55,17 @@ class RunLog:
 
     def frame(self, step: str, frame: str, outcome: str) -> None:
         self.line(f"{step} {frame}: {outcome}")
+
+
+class _FileHandler(logging.FileHandler):
+    """A log file whose failed write (a full disk) stops the run naming the file, instead of
+    logging's own traceback on stderr."""
+
+    def handleError(self, record):
+        error = sys.exc_info()[1]
+        if isinstance(error, OSError):
+            raise OSError(error.errno, error.strerror or str(error), self.baseFilename) from None
+        super().handleError(record)
 
 
 def _new_path(folder: Path) -> Path:

@@ -95,13 +95,21 @@ def _limit_file_size(limit: int):
     return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
 
-def test_a_write_that_fails_names_its_file(tmp_path):
+@pytest.mark.parametrize("command", ["synth", "run"])
+def test_a_write_that_fails_names_its_file(command, tmp_path):
     """A file-size limit (``ulimit -f``) makes writes fail as a full disk does, after the file
-    is opened; the error line names the file, and OUT is not created."""
-    out = tmp_path / "cap"
-    args = ["synth", "paper-cg", out, "--resolution", "64x48", "--cameras", "2", "--frames", "0"]
+    is opened; the error line names the file (synth: an image; run: a frame's PLY, written by
+    recon's own writer), and no temporary is left."""
+    cap = tmp_path / "cap"
+    small = ["--resolution", "64x48", "--cameras", "3", "--frames", "0", "--quiet"]
+    if command == "run":
+        assert main(["synth", "paper-cg", str(cap), *small]) == 0
+    argv = {
+        "synth": ["synth", "paper-cg", cap, *small],
+        "run": ["run", cap, tmp_path / "out", "--workers", "1", "--voxel", "0.05", "--quiet"],
+    }[command]
     result = subprocess.run(
-        [*MVCAP, *map(str, args), "--quiet"],
+        [*MVCAP, *map(str, argv)],
         capture_output=True,
         text=True,
         timeout=300,
@@ -109,7 +117,8 @@ def test_a_write_that_fails_names_its_file(tmp_path):
     )
     lines = result.stderr.strip().splitlines()
     assert result.returncode == 1 and len(lines) == 1, result.stderr
-    assert re.match(
-        rf"mvcap synth: error: {re.escape(str(tmp_path))}/\S+: File too large$", lines[0]
-    )
-    assert sorted(p.name for p in tmp_path.iterdir()) == []
+    named = rf"mvcap {command}: error: {re.escape(str(tmp_path))}/\S+: File too large$"
+    assert re.match(named, lines[0]), lines[0]
+    assert [p for p in tmp_path.rglob("*") if ".tmp" in p.name or ".partial-" in p.name] == []
+    if command == "synth":
+        assert sorted(p.name for p in tmp_path.iterdir()) == []
