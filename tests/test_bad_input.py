@@ -718,7 +718,13 @@ CASES = [
             _copy("cap", "other"),
             _edit_text("other/calibration/cameras.txt", "1 PINHOLE 96 72 ", "1 PINHOLE 96 72 1"),
         ),
-        "capture {root}/other: its cameras are not those {out}/meshes/000000.ply was made with",
+        "capture {root}/other: its cameras are not those {out}/meshes/000000.ply was made from",
+    ),
+    _case(
+        "report-capture-of-another-take",
+        "report {out} --capture {root}/other",
+        _both(_copy("cap", "other"), _png("other/images/cam01/000000.png", 96, 72)),
+        "capture {root}/other: its images or masks of frame 000000 are not those",
     ),
     _case(
         "recon-voxel-denormal",

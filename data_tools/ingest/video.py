@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import os
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,10 +11,6 @@ import cv2
 import numpy as np
 
 from data_tools.errors import CaptureError
-
-# FFmpeg's own messages about a damaged stream would fill stderr: mvcap reports the damage
-# itself, in one line (docs/robustness.md). Read when OpenCV first opens a video.
-os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
 
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg")
 

@@ -11,6 +11,7 @@ import logging
 import os
 import signal
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import TypeVar
@@ -73,29 +74,68 @@ def _on_dask(task, frames, args, workers, scheduler, name):
 
 
 def local_cluster(workers: int):
-    """A LocalCluster of ``workers`` processes of one thread each."""
+    """A LocalCluster of ``workers`` processes of one thread each, which ignore Ctrl-C.
+
+    Ctrl-C reaches every process of the terminal's group; a worker that took it would print
+    its traceback. An ignored signal stays ignored in a child, so the worker processes are
+    spawned while this process ignores SIGINT, for as long as their start takes (a fraction of
+    a second: not their imports), and Ctrl-C then reaches only mvcap, which stops the run and
+    closes the cluster.
+    """
     from dask.distributed import LocalCluster
 
     # One frame per process and one thread per frame: numpy's and Open3D's own thread pools
     # would otherwise oversubscribe the cores the workers already fill.
     threads = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-    with _sigint_ignored():
-        return LocalCluster(
-            n_workers=workers,
-            threads_per_worker=1,
-            processes=True,
-            # The scheduler serves HTTP in any case: a free port, as 8787 may be another's.
-            dashboard_address=":0",
-            silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
-            env=threads,
-        )
+    cluster = LocalCluster(
+        n_workers=0,
+        threads_per_worker=1,
+        processes=True,
+        # The scheduler serves HTTP in any case: a free port, as 8787 may be another cluster's.
+        dashboard_address=":0",
+        silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
+        env=threads,
+    )
+    try:
+        with _sigint_ignored():
+            cluster.scale(workers)
+            _wait_for_processes(workers)
+        cluster.wait_for_workers(workers, timeout=WAIT_FOR_WORKERS_S)
+    except BaseException as exc:
+        cluster.close()
+        if isinstance(exc, TimeoutError):
+            raise CaptureError(
+                f"the {workers} local Dask workers did not start within {WAIT_FOR_WORKERS_S} s"
+            ) from None
+        raise
+    return cluster
+
+
+def _wait_for_processes(count: int, timeout: float = WAIT_FOR_WORKERS_S) -> None:
+    """Return once this process has ``count`` worker processes (multiprocessing's spawned
+    children), or after ``timeout`` seconds."""
+    import psutil
+
+    me, deadline = psutil.Process(), time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        spawned = [c for c in me.children() if "spawn_main" in " ".join(_cmdline(c))]
+        if len(spawned) >= count:
+            return
+        time.sleep(0.02)
+
+
+def _cmdline(process) -> list[str]:
+    import psutil
+
+    try:
+        return process.cmdline()
+    except psutil.Error:  # it ended, or is not ours to read
+        return []
 
 
 @contextmanager
 def _sigint_ignored() -> Iterator[None]:
-    """Ignore Ctrl-C while the worker processes start, so that they inherit that (an ignored
-    signal stays ignored in a child): Ctrl-C then reaches only this process, which stops the
-    run and closes the cluster, instead of every worker printing its traceback."""
+    """Ignore Ctrl-C in this process while the block runs (in the main thread only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

@@ -84,12 +84,10 @@ def frame_complete(out: Path, frame: str, inputs: str) -> bool:
     return "zncc" in mesh.attributes and len(visibility) == mesh.n_vertices
 
 
-def frame_calibration(meshes: Path, frame: str) -> str | None:
-    """The calibration digest ``<frame>.json`` records (``None`` without one)."""
+def frame_record(meshes: Path, frame: str) -> FrameRecord | None:
+    """The frame's ``<frame>.json`` record, checked (``None`` without one)."""
     path = Path(meshes) / f"{frame}.json"
-    return (
-        read_validated(FrameRecord, path, "a frame record").calibration if path.is_file() else None
-    )
+    return read_validated(FrameRecord, path, "a frame record") if path.is_file() else None
 
 
 def _outputs(frame: str) -> tuple[str, str]:

@@ -11,16 +11,14 @@ import numpy as np
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
 from data_tools.evaluation.evaluate import DISTANCES
+from data_tools.files import toml
 from data_tools.files.jsonio import read_json
 from data_tools.files.schema import EvalFile, validated
 from data_tools.files.track import Track, read_track
-from data_tools.reconstruction.files import (
-    MESHES,
-    frame_calibration,
-    mesh_frames,
-    read_frame_records,
-)
-from data_tools.reconstruction.provenance import calibration_digest
+from data_tools.pipeline.config import RunConfig
+from data_tools.pipeline.record import CONFIG
+from data_tools.reconstruction.files import MESHES, frame_record, mesh_frames, read_frame_records
+from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply
 
@@ -123,16 +121,35 @@ def load_run(out: Path, capture: Path | None) -> Run:
 
 
 def _capture_of(out: Path, root: Path, frames: list[str]) -> Capture:
-    """The capture at ``root``, refused when its calibration is not the one OUT's first mesh
-    was made with (the digest its record holds)."""
+    """The capture at ``root``, refused when it is not the one OUT's first mesh was made from:
+    other cameras than its record names, or (with OUT's [recon] options) other images or masks
+    of that frame."""
     capture = load_capture(root)
-    made_with = frame_calibration(out / MESHES, frames[0]) if frames else None
-    if made_with is not None and made_with != calibration_digest(capture.cameras):
-        raise CaptureError(
-            f"capture {root}: its cameras are not those {out / MESHES / frames[0]}.ply was "
-            "made with: give this run's capture with --capture"
-        )
-    return capture
+    record = frame_record(out / MESHES, frames[0]) if frames else None
+    if record is None:
+        return capture
+    mesh = out / MESHES / f"{frames[0]}.ply"
+    if record.calibration and record.calibration != calibration_digest(capture.cameras):
+        what = "its cameras are not those"
+    elif record.inputs and _made_from_other_images(out, capture, frames[0], record.inputs):
+        what = f"its images or masks of frame {frames[0]} are not those"
+    else:
+        return capture
+    raise CaptureError(
+        f"capture {root}: {what} {mesh} was made from: give this run's capture with --capture"
+    )
+
+
+def _made_from_other_images(out: Path, capture: Capture, frame: str, inputs: str) -> bool:
+    """Whether ``frame`` of ``capture``, with OUT's [recon] options, has other inputs than
+    ``inputs`` (``False`` where OUT's options cannot be read to tell)."""
+    try:
+        options = toml.from_dict(RunConfig, toml.read_toml(out / CONFIG)).recon
+    except CaptureError:
+        return False
+    if frame not in capture.frames or not capture.has_masks:
+        return True
+    return frame_inputs(capture, frame, options) != inputs
 
 
 def read_eval(path: Path) -> dict:

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import cv2
+import psutil
 import pytest
 
 from data_tools.cli import main
@@ -205,9 +206,15 @@ def test_meshes_behind_a_symbolic_link_are_replaced_through_it(
     assert {read_json(p)["voxel"] for p in elsewhere.glob("0*.json")} == {0.04}
 
 
+def _workers(pid: int) -> list:
+    """The Dask worker processes a run has spawned (multiprocessing's spawn_main)."""
+    children = psutil.Process(pid).children(recursive=True)
+    return [c for c in children if "spawn_main" in " ".join(c.cmdline())]
+
+
 def test_ctrl_c_on_a_local_cluster_is_one_line(capture, tmp_path):
-    """Ctrl-C (SIGINT to the terminal's process group) while two Dask workers reconstruct:
-    only mvcap's own line, not each worker's traceback (item 9)."""
+    """Ctrl-C (SIGINT to the terminal's process group) once two Dask workers run: only mvcap's
+    own line, not each worker's traceback (item 9)."""
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "data_tools.cli", "run", str(capture), str(out)]
     run = subprocess.Popen(
@@ -219,9 +226,10 @@ def test_ctrl_c_on_a_local_cluster_is_one_line(capture, tmp_path):
     )
     try:
         deadline = time.monotonic() + 120
-        while not list((out / "meshes").glob("*.ply")) and time.monotonic() < deadline:
+        while len(_workers(run.pid)) < 2 and time.monotonic() < deadline:
             assert run.poll() is None, "the run ended before it could be interrupted"
             time.sleep(0.05)
+        time.sleep(1.0)  # the workers are importing or running their first frame
         os.killpg(run.pid, signal.SIGINT)
         err = run.communicate(timeout=120)[1]
     finally:
