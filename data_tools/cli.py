@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 import traceback
 
@@ -77,6 +78,11 @@ def command_in(argv: list[str]) -> str | None:
     return words[0] if words and words[0] in COMMANDS else None
 
 
+# A reader that stops early (`mvcap info CAP | head -1`) ends the command as it would any
+# Unix tool, quietly, with the status of a process that SIGPIPE ends.
+BROKEN_PIPE = 128 + signal.SIGPIPE
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     completing = "_ARGCOMPLETE" in os.environ
@@ -87,6 +93,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.run(args)
+    except BrokenPipeError:
+        _detach_stdout()
+        return BROKEN_PIPE
     except USER_ERRORS as exc:
         print(f"mvcap {args.command}: error: {exc}", file=sys.stderr)
     except OSError as exc:
@@ -113,6 +122,13 @@ def _complete(parser: argparse.ArgumentParser) -> None:
     except ImportError:
         return
     argcomplete.autocomplete(parser)
+
+
+def _detach_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing it at exit does not fail once more."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
 
 
 if __name__ == "__main__":

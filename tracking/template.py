@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from tracking.capsules import capsule_mesh, segment_distances
 from tracking.errors import TrackingError
 from tracking.neighbours import KnnIndex

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from data_tools.track.fit import check_fit
 from data_tools.track.observations import load_observation, model_from_mesh, read_mesh
 from data_tools.track.settings import TrackSettings
 from tracking.skeleton import Skeleton
@@ -30,8 +31,10 @@ def track_sequence(
     Returns:
         The tracker, holding the model and one result per frame.
     """
-    first = read_mesh(folder / f"{frames[0]}.ply")
-    model = model_from_mesh(skeleton, first, settings.tracker.model)
+    first = Path(folder) / f"{frames[0]}.ply"
+    mesh = read_mesh(first)
+    check_fit(skeleton, mesh, first)
+    model = model_from_mesh(skeleton, mesh, settings.tracker.model)
     tracker = Tracker(model, settings.options_for(model))
     tracker.on_fit = on_fit
     for frame in frames:
