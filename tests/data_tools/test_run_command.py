@@ -13,11 +13,15 @@ import cv2
 import psutil
 import pytest
 
+from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
 from data_tools.files.toml import dumps, read_toml
 from data_tools.pipeline.record import update_state
 from data_tools.reconstruction.files import frame_complete
+from data_tools.reconstruction.options import ReconOptions
+from data_tools.reconstruction.provenance import frame_inputs
+from recon.visual_hull import HullOptions
 
 # Six frames at 3 cm: about half a second each, long enough to kill a run between frames.
 RUN = ["--voxel", "0.03", "--quiet"]
@@ -339,7 +343,13 @@ def test_sigkill_mid_run_then_rerun_keeps_finished_frames_and_gives_the_same_res
     assert run.returncode == -signal.SIGKILL
     assert len(list((out / "meshes").glob("*.ply"))) < 6 and not (out / "track.json").exists()
     frames = [f"{f:06d}" for f in range(4, 10)]
-    finished = {f: frame_files(out, f) for f in frames if frame_complete(out, f)}
+    loaded = load_capture(capture)
+    options = ReconOptions(hull=HullOptions(voxel=0.03))
+    finished = {
+        f: frame_files(out, f)
+        for f in frames
+        if frame_complete(out, f, frame_inputs(loaded, f, options))
+    }
     assert 1 <= len(finished) < 6, finished
     capsys.readouterr()
     assert main(["run", str(capture), str(out), "--workers", "2", *RUN]) == 0

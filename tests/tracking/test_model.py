@@ -1,4 +1,5 @@
-"""The skin-bone model: labelling by nearest bone segment, ordering, posing."""
+"""The skin-bone model: the paper's labelling by nearest bone segment, ordering, posing (the
+fitted body's labelling: test_template.py)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ import pytest
 from tracking.errors import TrackingError
 from tracking.model import build_model
 from tracking.skeleton import Skeleton
+from tracking.template import TemplateOptions
+
+PAPER = TemplateOptions(fit=False)  # every vertex kept, to its nearest bone segment
 
 
 @pytest.fixture()
@@ -18,7 +22,7 @@ def two_bones() -> Skeleton:
 def test_vertices_join_the_bone_segment_nearest_to_them(two_bones):
     # nearest to a-b, nearest to b-c, and one nearer b-c's segment though nearer a-b's line
     vertices = np.array([[0.5, -0.1, 0], [1.1, 0.6, 0], [1.2, 0.05, 0]])
-    model = build_model(two_bones, vertices, np.tile([0, 0, 1.0], (3, 1)), [[0, 1, 2]])
+    model = build_model(two_bones, vertices, np.tile([0, 0, 1.0], (3, 1)), [[0, 1, 2]], None, PAPER)
     labelled = {tuple(v): int(p) for v, p in zip(model.vertices, model.parts)}
     assert labelled == {(0.5, -0.1, 0): 0, (1.1, 0.6, 0): 1, (1.2, 0.05, 0): 1}
 
@@ -27,7 +31,7 @@ def test_vertices_are_sorted_by_bone_and_faces_follow(two_bones):
     rng = np.random.default_rng(0)
     vertices = rng.uniform(-0.2, 1.2, size=(200, 3))
     faces = rng.integers(0, 200, size=(50, 3))
-    model = build_model(two_bones, vertices, np.tile([0, 0, 1.0], (200, 1)), faces)
+    model = build_model(two_bones, vertices, np.tile([0, 0, 1.0], (200, 1)), faces, None, PAPER)
     assert np.all(np.diff(model.parts) >= 0)
     for b, part in enumerate(model.slices()):
         assert np.all(model.parts[part] == b)
