@@ -215,6 +215,15 @@ class Tracker:
         self.results.append(frame)
         return frame
 
+    def fit_from(self, observation: Observation, pose: Pose) -> tuple[FitResult, float]:
+        """One fit of ``observation`` started at ``pose``, outside the sequence (nothing is
+        remembered): its result and weighted RMS residual, metres. Fits a skeleton to a frame
+        from several starts (``data_tools.skeleton``)."""
+        timings = Timings()
+        observation = self._with_fitted_normals(observation)
+        data, result = self._fit(observation, self.index(observation.points), pose, timings)
+        return result, data.rms(result.pose)
+
     def _with_fitted_normals(self, observation: Observation) -> Observation:
         radius = self.options.normal_radius * self.model.edge
         if self.options.metric != "point-to-plane" or radius <= 0 or observation.normals is None:

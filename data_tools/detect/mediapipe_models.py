@@ -1,0 +1,87 @@
+"""MediaPipe's pose landmarker and person segmentation, on RGB images.
+
+MediaPipe 0.10.14 carries ``pose_landmark_full.tflite``, ``pose_detection.tflite`` and
+``selfie_segmentation.tflite`` inside its wheel and runs them on the CPU, offline. It is the
+optional ``pose`` extra: its wheel asks for the GUI build of OpenCV (which would replace the
+headless one mvcap needs) and for jax (which its pose solution does not use), so it is
+installed without its own dependencies (``make pose``, or the two pip commands of
+:data:`INSTALL`); docs/skeleton.md says why.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from data_tools.errors import CaptureError
+
+INSTALL = "pip install 'mvcap[pose]' && pip install --no-deps mediapipe==0.10.14 (or: make pose)"
+N_LANDMARKS = 33
+
+
+def require_mediapipe():
+    """The ``mediapipe.solutions`` module, or a one-line error saying what to install."""
+    os.environ.setdefault("GLOG_minloglevel", "2")  # MediaPipe's C++ start-up messages
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    try:
+        from mediapipe.python import solutions
+    except ImportError as exc:
+        raise CaptureError(f"MediaPipe is not installed ({exc.name}): {INSTALL}") from None
+    return solutions
+
+
+def mediapipe_available() -> bool:
+    """Whether the ``pose`` extra is installed (for tests to skip with the reason)."""
+    try:
+        require_mediapipe()
+    except CaptureError:
+        return False
+    return True
+
+
+class PoseDetector:
+    """MediaPipe Pose on single images (``static_image_mode``: no tracking between calls)."""
+
+    def __init__(self, complexity: int = 1):
+        solutions = require_mediapipe()
+        self._pose = solutions.pose.Pose(
+            static_image_mode=True, model_complexity=complexity, min_detection_confidence=0.3
+        )
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._pose.close()
+
+    def detect(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Landmarks of the most prominent person in an ``(H, W, 3) uint8`` RGB image:
+        ``uv (33, 2) float64`` pixels (NaN when nobody is found) and ``confidence (33,)``
+        (the landmark's visibility, 0 when nobody is found)."""
+        height, width = image.shape[:2]
+        result = self._pose.process(np.ascontiguousarray(image))
+        if result.pose_landmarks is None:
+            return np.full((N_LANDMARKS, 2), np.nan), np.zeros(N_LANDMARKS)
+        marks = result.pose_landmarks.landmark
+        uv = np.array([[m.x * width - 0.5, m.y * height - 0.5] for m in marks])
+        return uv, np.array([m.visibility for m in marks])
+
+
+class PersonSegmenter:
+    """MediaPipe's selfie segmentation (the general model, 256x256 input): a per-pixel
+    probability that a person is there."""
+
+    def __init__(self):
+        solutions = require_mediapipe()
+        self._model = solutions.selfie_segmentation.SelfieSegmentation(model_selection=0)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._model.close()
+
+    def probability(self, image: np.ndarray) -> np.ndarray:
+        """``(H, W) float32`` in [0, 1] for an ``(H, W, 3) uint8`` RGB image."""
+        return np.asarray(self._model.process(np.ascontiguousarray(image)).segmentation_mask)

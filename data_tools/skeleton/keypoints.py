@@ -1,0 +1,58 @@
+"""The skeleton from a 2D pose detector: MediaPipe's landmarks in every view, triangulated
+robustly (:mod:`recon.triangulation`: RANSAC over views, confidence weights, distortion, a
+left/right mirror per view), then mapped onto mvcap's human joints
+(:mod:`data_tools.detect.landmarks`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from data_tools.detect.landmarks import MIRROR, joints_from_landmarks
+from data_tools.detect.mediapipe_models import PoseDetector
+from data_tools.errors import CaptureError
+from recon.camera import Camera
+from recon.triangulation import Triangulated, TriangulationOptions, triangulate
+from tracking.human import NAMES, PARENTS
+from tracking.skeleton import Skeleton
+
+
+@dataclass(frozen=True, eq=False)
+class Detections:
+    """Attributes: ``uv (V, 33, 2)`` pixels (NaN: not found), ``confidence (V, 33)``."""
+
+    uv: np.ndarray
+    confidence: np.ndarray
+
+
+def detect_views(images: list[np.ndarray]) -> Detections:
+    """MediaPipe Pose in each ``(H, W, 3) uint8`` RGB image."""
+    with PoseDetector() as detector:
+        found = [detector.detect(image) for image in images]
+    return Detections(np.stack([uv for uv, _ in found]), np.stack([c for _, c in found]))
+
+
+def keypoint_skeleton(
+    cameras: list[Camera],
+    detections: Detections,
+    options: TriangulationOptions = TriangulationOptions(),
+) -> tuple[Skeleton, Triangulated]:
+    """The human skeleton (metres) from ``detections`` in the views of ``cameras``, and the
+    triangulation it came from."""
+    found = (detections.confidence >= options.min_confidence).sum(axis=1)
+    if (found > 0).sum() < 2:
+        raise CaptureError(
+            f"the pose detector found a person in {(found > 0).sum()} of {len(cameras)} views; "
+            "the keypoints method needs two (try --method hull)"
+        )
+    result = triangulate(cameras, detections.uv, detections.confidence, options, MIRROR)
+    joints = joints_from_landmarks(result.points)
+    lost = [NAMES[j] for j in np.flatnonzero(~np.isfinite(joints).all(axis=1))]
+    if lost:
+        raise CaptureError(
+            f"no two views agree on the {', '.join(lost)}: the keypoints method cannot place "
+            "them (try --method hull)"
+        )
+    parents = [-1 if PARENTS[n] is None else NAMES.index(PARENTS[n]) for n in NAMES]
+    return Skeleton(NAMES, parents, joints), result
