@@ -1,4 +1,4 @@
-"""`mvcap ingest CAPTURE`: videos to frames, and masks by background subtraction."""
+"""`mvcap ingest CAPTURE`: videos to frames; masks by background subtraction or segmentation."""
 
 from __future__ import annotations
 
@@ -26,6 +26,13 @@ def add_parser(subparsers) -> None:
     p.add_argument("--stop", type=int, help="capture frame to stop before (default: the end)")
     p.add_argument("--stride", type=int, default=1, help="keep every Nth frame (default 1)")
     p.add_argument("--offsets", help="per-camera sync: cam=frames,... (video frame = frame + k)")
+    p.add_argument(
+        "--masks",
+        choices=["background", "segmentation"],
+        default="background",
+        help="background: subtract the empty-room plate or video; segmentation: a person-"
+        "segmentation model, no plate needed (the pose extra) (default %(default)s)",
+    )
     p.add_argument(
         "--threshold",
         type=float,
@@ -67,6 +74,7 @@ def run(args) -> int:
         masks,
         not args.no_consistency,
         args.force,
+        args.masks,
     )
     ingest(args.capture, options, log=(lambda _: None) if args.quiet else print)
     return 0

@@ -8,8 +8,9 @@ Landmarks (the person's own left and right): 0 nose, 1-3 left eye (inner, centre
 Each joint is a weighted mean of landmarks (:data:`JOINT_WEIGHTS`), which holds for 3D points
 and, to first order, for their projections. The head is the ears' midpoint; the hand the mean
 of the wrist and the index and pinky knuckles (the palm's centre); the pelvis the hips'
-midpoint; the neck a third of the way from the shoulders' midpoint to the ears'; the chest 45 %
-of the way from the pelvis to the shoulders' midpoint. Hips, knees, ankles, shoulders and
+midpoint raised 31 % of the way to the shoulders' midpoint and the chest 74 %; the neck 57 %
+of the way from the shoulders' midpoint to the ears' (where the template, tracking/human.py,
+has them). Hips, knees, ankles, shoulders and
 elbows are the landmarks of the same name. The neck, chest and pelvis of a detector are not
 where the synthetic humanoid puts them (its spine is a segment through the capsules' axes):
 docs/skeleton.md measures what that costs.
@@ -27,16 +28,20 @@ for _left, _right in _PAIRS:
     MIRROR[_left], MIRROR[_right] = _right, _left
 
 
+def _between(a: dict, b: dict, share: float) -> dict:
+    """The landmark weights of the point ``share`` of the way from mean ``a`` to mean ``b``."""
+    return {k: (1 - share) * w for k, w in a.items()} | {k: share * w for k, w in b.items()}
+
+
 def _weights() -> np.ndarray:
     """``(16, 33)``: each joint as a weighted mean of landmarks (rows sum to 1)."""
     direct = {"shoulder": (11, 12), "elbow": (13, 14), "hip": (23, 24), "knee": (25, 26)}
     direct |= {"ankle": (27, 28)}
-    table = {"head": {7: 0.5, 8: 0.5}, "pelvis": {23: 0.5, 24: 0.5}}
-    shoulders, ears = {11: 0.5, 12: 0.5}, {7: 0.5, 8: 0.5}
-    table["neck"] = {k: 2 / 3 * w for k, w in shoulders.items()} | {
-        k: 1 / 3 * w for k, w in ears.items()
-    }
-    table["chest"] = {23: 0.275, 24: 0.275, 11: 0.225, 12: 0.225}
+    shoulders, ears, hips = {11: 0.5, 12: 0.5}, {7: 0.5, 8: 0.5}, {23: 0.5, 24: 0.5}
+    table = {"head": ears}
+    table["neck"] = _between(shoulders, ears, 0.57)
+    table["pelvis"] = _between(hips, shoulders, 0.31)
+    table["chest"] = _between(hips, shoulders, 0.74)
     for part, (left, right) in direct.items():
         table[f"l_{part}"], table[f"r_{part}"] = {left: 1.0}, {right: 1.0}
     table["l_hand"] = {15: 1 / 3, 17: 1 / 3, 19: 1 / 3}

@@ -1,7 +1,7 @@
-"""MediaPipe's pose landmarker and person segmentation, on RGB images.
+"""MediaPipe's pose landmarker and its person segmentation, on RGB images.
 
 MediaPipe 0.10.14 carries ``pose_landmark_full.tflite``, ``pose_detection.tflite`` and
-``selfie_segmentation.tflite`` inside its wheel and runs them on the CPU, offline. It is the
+the segmentation that comes with the landmarker inside its wheel and runs them on the CPU, offline. It is the
 optional ``pose`` extra: its wheel asks for the GUI build of OpenCV (which would replace the
 headless one mvcap needs) and for jax (which its pose solution does not use), so it is
 installed without its own dependencies (``make pose``, or the two pip commands of
@@ -11,6 +11,7 @@ installed without its own dependencies (``make pose``, or the two pip commands o
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 
@@ -24,6 +25,7 @@ def require_mediapipe():
     """The ``mediapipe.solutions`` module, or a one-line error saying what to install."""
     os.environ.setdefault("GLOG_minloglevel", "2")  # MediaPipe's C++ start-up messages
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
+    warnings.filterwarnings("ignore", "SymbolDatabase.GetPrototype", UserWarning)
     try:
         from mediapipe.python import solutions
     except ImportError as exc:
@@ -69,19 +71,27 @@ class PoseDetector:
 
 
 class PersonSegmenter:
-    """MediaPipe's selfie segmentation (the general model, 256x256 input): a per-pixel
-    probability that a person is there."""
+    """MediaPipe Pose's segmentation: the most prominent person's silhouette, a probability
+    per pixel. Chosen over MediaPipe's selfie segmentation, which is made for a face near the
+    camera: on the Pose2Sim demo's frame 50 it also took parts of the room and the people in
+    the background, where the pose model's mask held the subject alone (docs/skeleton.md)."""
 
     def __init__(self):
         solutions = require_mediapipe()
-        self._model = solutions.selfie_segmentation.SelfieSegmentation(model_selection=0)
+        self._pose = solutions.pose.Pose(
+            static_image_mode=True, enable_segmentation=True, min_detection_confidence=0.3
+        )
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
-        self._model.close()
+        self._pose.close()
 
     def probability(self, image: np.ndarray) -> np.ndarray:
-        """``(H, W) float32`` in [0, 1] for an ``(H, W, 3) uint8`` RGB image."""
-        return np.asarray(self._model.process(np.ascontiguousarray(image)).segmentation_mask)
+        """``(H, W) float32`` in [0, 1] for an ``(H, W, 3) uint8`` RGB image (all 0 where
+        nobody is found)."""
+        result = self._pose.process(np.ascontiguousarray(image))
+        if result.segmentation_mask is None:
+            return np.zeros(image.shape[:2], np.float32)
+        return np.asarray(result.segmentation_mask, dtype=np.float32)

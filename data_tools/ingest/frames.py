@@ -21,6 +21,7 @@ from data_tools.ingest.background import (
 )
 from data_tools.ingest.consistency import consistent_masks
 from data_tools.ingest.masks import MaskOptions, foreground_mask
+from data_tools.ingest.segmentation import person_mask
 from data_tools.ingest.sources import (
     PLATE_SUFFIXES,
     CameraSource,
@@ -31,6 +32,7 @@ from data_tools.ingest.sources import (
 )
 from data_tools.ingest.video import VIDEO_SUFFIXES, read_frames, video_info
 
+MASK_SOURCES = ("background", "segmentation")
 _PLATE_SAMPLES = 60  # frames of a background video for its median and noise
 _ALIGN_SAMPLES = 15  # frames of the take whose median is aligned with the plate
 
@@ -40,7 +42,9 @@ class IngestOptions:
     """Attributes: ``start``/``stop``/``stride`` select capture frames (stop exclusive);
     ``offsets``: ``{camera: k}``, video frame = capture frame + k; ``consistency``: drop mask
     components the other views do not support (:mod:`data_tools.ingest.consistency`);
-    ``force``: rewrite files that exist."""
+    ``force``: rewrite files that exist; ``masks_from``: ``background`` (subtraction of an
+    empty-room plate or video) or ``segmentation`` (a person-segmentation model, no plate:
+    :mod:`data_tools.ingest.segmentation`)."""
 
     start: int = 0
     stop: int | None = None
@@ -49,6 +53,13 @@ class IngestOptions:
     masks: MaskOptions = field(default_factory=MaskOptions)
     consistency: bool = True
     force: bool = False
+    masks_from: str = "background"
+
+    def __post_init__(self):
+        if self.masks_from not in MASK_SOURCES:
+            raise CaptureError(
+                f"masks {self.masks_from!r}: expected one of {', '.join(MASK_SOURCES)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -95,8 +106,12 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         f"{frames.step} ({len(frames)} frames)"
     )
     _declare_rate(root, sources, log)
-    backgrounds, shifts = zip(*(_aligned_background(source, frames) for source in sources))
-    for source, (dx, dy) in zip(sources, shifts):
+    if options.masks_from == "segmentation":
+        backgrounds, shifts = (None,) * len(sources), ((0.0, 0.0),) * len(sources)
+        log("ingest: masks by person segmentation (MediaPipe Pose), no background plate")
+    else:
+        backgrounds, shifts = zip(*(_aligned_background(s, frames) for s in sources))
+    for source, (dx, dy) in zip(sources, shifts if backgrounds[0] is not None else ()):
         log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
     todo = [f for f in frames if options.force or not _done(root, cameras, f)]
     readers = [read_frames(s.video.path, [f + s.offset for f in todo]) for s in sources]
@@ -104,7 +119,7 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         images = [image for _, image in decoded]
         _write_frame(root, cameras, f"{frame:06d}", images, backgrounds, options, True)
     log(f"ingest: {len(todo)} frames written, {len(frames) - len(todo)} already there")
-    noise = [float(np.median(b.noise)) for b in backgrounds]
+    noise = [float(np.median(b.noise)) if b is not None else 0.0 for b in backgrounds]
     return [
         CameraReport(s.name, len(todo), len(frames) - len(todo), tuple(shift), n)
         for s, shift, n in zip(sources, shifts, noise)
@@ -140,11 +155,11 @@ def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
     """Masks for a capture that already has images/ and background plates."""
     capture = load_capture(root)
     cameras = list(capture.cameras)
-    backgrounds = []
-    for cam in cameras:
+    backgrounds = [None] * len(cameras)
+    for i, cam in enumerate(cameras if options.masks_from == "background" else ()):
         path = find_background(root, cam.name)
-        backgrounds.append(load_background(cam.name, path))
-        _check_background(path, backgrounds[-1], cam.name, cam.width, cam.height)
+        backgrounds[i] = load_background(cam.name, path)
+        _check_background(path, backgrounds[i], cam.name, cam.width, cam.height)
     todo = [f for f in capture.frames if options.force or not _done(root, cameras, int(f))]
     for frame in todo:
         images = [capture.image(cam.name, frame) for cam in cameras]
@@ -156,7 +171,7 @@ def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
             len(todo),
             len(capture.frames) - len(todo),
             (0.0, 0.0),
-            float(np.median(b.noise)),
+            float(np.median(b.noise)) if b is not None else 0.0,
         )
         for cam, b in zip(cameras, backgrounds)
     ]
@@ -164,7 +179,10 @@ def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
 
 def _write_frame(root, cameras, frame: str, images, backgrounds, options, with_images) -> None:
     """Masks of one frame in every camera, made consistent across views, then the files."""
-    masks = [foreground_mask(im, bg, options.masks) for im, bg in zip(images, backgrounds)]
+    if options.masks_from == "segmentation":
+        masks = [person_mask(image, options.masks) for image in images]
+    else:
+        masks = [foreground_mask(im, bg, options.masks) for im, bg in zip(images, backgrounds)]
     if options.consistency:
         masks = consistent_masks(cameras, masks)
     for cam, image, mask in zip(cameras, images, masks):

@@ -47,10 +47,10 @@ def import_opencv(src: Path, out: Path, options: ImportOptions | None = None) ->
             )
         except CalibrationError as exc:
             raise CaptureError(str(exc)) from None
-        _place(video.path, out / "videos" / f"{folder.name}{video.path.suffix}", options.link)
+        place(video.path, out / "videos" / f"{folder.name}{video.path.suffix}", options.link)
         background = find_video(folder, options.background)
         if background is not None:
-            _place(
+            place(
                 background, out / "background" / f"{folder.name}{background.suffix}", options.link
             )
     write_colmap_text(cameras, out / "calibration")
@@ -72,7 +72,7 @@ def calibration_path(src: Path, pattern: str, cam: str) -> Path:
     return path
 
 
-def _place(source: Path, target: Path, link: bool) -> None:
+def place(source: Path, target: Path, link: bool) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     if link:
         os.symlink(source.resolve(), target)

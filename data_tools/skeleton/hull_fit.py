@@ -64,17 +64,22 @@ def _axis_names() -> list[str]:
 
 
 def up_direction(mesh: Mesh, cameras: list[Camera], up: str = "auto") -> np.ndarray:
-    """``(3,)`` unit up direction: a named world axis, or the hull's longest principal axis
-    (a person is taller than wide, seated or standing), turned towards the side the cameras
-    are on (they film from about head height, above the body's middle) and snapped to the
-    nearest world axis within 25 degrees (calibrations usually have one axis vertical)."""
+    """``(3,)`` unit up direction: a named world axis; else the cameras' image up (``-y`` of
+    each camera) where they agree (mean resultant length over 0.7: cameras held upright
+    around a subject); else the hull's longest principal axis (a person is taller than wide,
+    standing or seated), turned towards the side the cameras are on (they film from about
+    head height, above the body's middle). Either is snapped to the nearest world axis within
+    25 degrees (calibrations usually have one axis vertical)."""
     if up != "auto":
         return _AXES[_axis_names().index(up)]
-    points = mesh.vertices - mesh.vertices.mean(axis=0)
-    _, vectors = np.linalg.eigh(points.T @ points)
-    axis = vectors[:, -1]
-    above = np.mean([(cam.centre - mesh.vertices.mean(axis=0)) @ axis for cam in cameras])
-    axis = axis if above >= 0 else -axis
+    image_up = np.mean([-cam.R[1] for cam in cameras], axis=0)
+    if np.linalg.norm(image_up) > 0.7:
+        axis = image_up / np.linalg.norm(image_up)
+    else:
+        centre = mesh.vertices.mean(axis=0)
+        _, vectors = np.linalg.eigh((mesh.vertices - centre).T @ (mesh.vertices - centre))
+        axis = vectors[:, -1]
+        axis = axis if np.mean([(cam.centre - centre) @ axis for cam in cameras]) >= 0 else -axis
     nearest = _AXES[np.argmax(_AXES @ axis)]
     return nearest if nearest @ axis >= np.cos(np.deg2rad(_SNAP_DEGREES)) else axis
 

@@ -1,0 +1,50 @@
+"""`mvcap skeleton CAPTURE`: skeleton.json at the first frame, from a pose detector or the hull."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+HELP = "fit CAPTURE/skeleton.json at the first frame (pose detector or visual hull)"
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "skeleton",
+        help=HELP,
+        description="Write CAPTURE/skeleton.json for a frame (default: the first, where "
+        "tracking starts), a picture of it in every camera (CAPTURE/skeleton.png) and what the "
+        "fit measured (CAPTURE/skeleton_fit.json). keypoints: MediaPipe's 2D pose in every "
+        "view, triangulated robustly, then fitted to the frame's visual hull; hull: a template "
+        "fitted to the visual hull by the tracker from several upright starts. Needs masks/.",
+    )
+    p.add_argument("capture", type=Path, help="capture directory (with images/ and masks/)")
+    p.add_argument("--frame", help="frame id to fit (default: the capture's first)")
+    p.add_argument("--method", choices=["keypoints", "hull"], default="keypoints")
+    p.add_argument(
+        "--template",
+        default="human",
+        help="hull method: 'human' or a skeleton.json standing along its +Z (default human)",
+    )
+    p.add_argument("--up", default="auto", help="hull method: up axis, auto or +z, -y, ...")
+    p.add_argument("--exclude", default="", help="cameras to leave out of the fit: cam1,cam2")
+    p.add_argument("--force", action="store_true", help="replace an existing skeleton.json")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from data_tools.skeleton.hull_fit import HullFitOptions
+    from data_tools.skeleton.write import SkeletonOptions, make_skeleton
+
+    template = None if args.template == "human" else Path(args.template)
+    exclude = tuple(name for name in args.exclude.split(",") if name)
+    options = SkeletonOptions(
+        args.method, args.frame, template, exclude, HullFitOptions(up=args.up)
+    )
+    record = make_skeleton(args.capture, options, args.force)
+    moved = max(record["moved_by_body_fit_m"].values())
+    print(
+        f"skeleton {args.capture / 'skeleton.json'}: frame {record['frame']}, {args.method} on "
+        f"{len(record['cameras'])} cameras, joints moved up to {100 * moved:.1f} cm by the "
+        f"fit to the hull; picture {args.capture / 'skeleton.png'}"
+    )
+    return 0

@@ -1,0 +1,144 @@
+"""`mvcap skeleton`: CAPTURE/skeleton.json for the fitted frame, a picture of it in every camera
+(CAPTURE/skeleton.png) and what the fit measured (CAPTURE/skeleton_fit.json)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from data_tools.capture.load import load_capture
+from data_tools.errors import CaptureError
+from data_tools.files.images import write_image
+from data_tools.files.jsonio import write_json
+from data_tools.files.skeleton import read_skeleton, write_skeleton
+from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
+from data_tools.skeleton.hull_fit import (
+    HullFitOptions,
+    fit_template,
+    template_radii,
+    up_direction,
+)
+from data_tools.skeleton.overlay import overlay_mosaic
+from recon.mesh import Mesh
+from tracking.body_fit import BodyFitOptions, fit_body_to_surface
+from tracking.human import human_template
+from tracking.model import mesh_resolution
+from tracking.skeleton import Skeleton
+
+METHODS = ("keypoints", "hull")
+FIT_RECORD = "skeleton_fit.json"
+
+
+@dataclass(frozen=True)
+class SkeletonOptions:
+    """Attributes:
+    method: ``keypoints`` (a 2D pose detector, the ``pose`` extra) or ``hull`` (a template
+        fitted to the visual hull by the tracker).
+    frame: the frame to fit (``None``: the capture's first, where tracking starts).
+    template: ``None`` (mvcap's human) or a skeleton.json, standing along its own +Z, with
+        rough bone lengths (``hull`` only).
+    exclude: cameras left out of the fit (to score the result on them).
+    hull: the hull method's starts; ``body``: the final fit of joints and radii to the hull.
+    """
+
+    method: str = "keypoints"
+    frame: str | None = None
+    template: Path | None = None
+    exclude: tuple[str, ...] = ()
+    hull: HullFitOptions = field(default_factory=HullFitOptions)
+    body: BodyFitOptions = field(default_factory=BodyFitOptions)
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise CaptureError(f"method {self.method!r}: expected one of {', '.join(METHODS)}")
+        if self.template is not None and self.method != "hull":
+            raise CaptureError("template: only the hull method takes a template")
+
+
+def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> dict:
+    """Fit, then write skeleton.json, skeleton.png and skeleton_fit.json into ``root``;
+    returns the record written (refused without ``force`` when skeleton.json exists)."""
+    root = Path(root)
+    target = root / "skeleton.json"
+    if target.exists() and not force:
+        raise CaptureError(f"{target}: exists (--force replaces it)")
+    capture = load_capture(root)
+    views = _fit_views(frame_views(capture, options.frame), options.exclude)
+    mesh = frame_hull(views)
+    edge = mesh_resolution(mesh.vertices, mesh.faces)
+    start, radii, record = _start(views, mesh, options)
+    skeleton, radii = fit_body_to_surface(start, radii, mesh.vertices, edge, options.body)
+    record |= {
+        "method": options.method,
+        "frame": views.frame,
+        "cameras": [cam.name for cam in views.cameras],
+        "excluded": list(options.exclude),
+        "hull_edge_m": edge,
+        "radii_m": [round(float(r), 4) for r in radii],
+        "moved_by_body_fit_m": _moves(start, skeleton),
+    }
+    everything = frame_views(capture, views.frame)
+    picture = overlay_mosaic(skeleton, everything.cameras, everything.images)
+    write_skeleton(target, skeleton)
+    write_image(root / "skeleton.png", picture)
+    write_json(root / FIT_RECORD, record)
+    return record
+
+
+def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:
+    names = [cam.name for cam in views.cameras]
+    unknown = [name for name in exclude if name not in names]
+    if unknown:
+        raise CaptureError(f"--exclude {','.join(unknown)}: no such camera ({', '.join(names)})")
+    keep = [i for i, name in enumerate(names) if name not in exclude]
+    if len(keep) < 2:
+        raise CaptureError(f"--exclude leaves {len(keep)} camera: the fit needs two")
+    masks = None if views.masks is None else [views.masks[i] for i in keep]
+    cameras = [views.cameras[i] for i in keep]
+    return FrameViews(views.frame, cameras, [views.images[i] for i in keep], masks)
+
+
+def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
+    """The skeleton the body fit starts from, its radii and what the method measured."""
+    if options.method == "keypoints":
+        from data_tools.skeleton.keypoints import detect_views, keypoint_skeleton
+
+        detections = detect_views(views.images)
+        skeleton, result = keypoint_skeleton(views.cameras, detections)
+        _, radii = human_template(_height(skeleton))
+        errors = np.where(result.inliers, result.errors, np.nan)
+        return skeleton, radii, {
+            "mirrored_views": [c.name for c, s in zip(views.cameras, result.swapped) if s],
+            "median_reprojection_px": {
+                c.name: _rounded(np.nanmedian(e)) for c, e in zip(views.cameras, errors)
+            },
+        }
+    if options.template is None:
+        template, radii = human_template()
+    else:
+        template = read_skeleton(options.template)
+        radii = template_radii(template)
+    up = up_direction(mesh, views.cameras, options.hull.up)
+    fit = fit_template(template, radii, mesh, up, options.hull)
+    scale = _height(fit.skeleton) / max(_height(template), 1e-9)
+    return fit.skeleton, radii * scale, {
+        "up": up.round(4).tolist(),
+        "heading_deg": fit.heading,
+        "rms_m_by_heading": {f"{h:g}": round(r, 5) for h, r in fit.rms_by_heading.items()},
+    }
+
+
+def _height(skeleton: Skeleton) -> float:
+    """The span of the joints along their longest axis, metres."""
+    return float(np.ptp(skeleton.positions, axis=0).max())
+
+
+def _moves(a: Skeleton, b: Skeleton) -> dict[str, float]:
+    moved = np.linalg.norm(a.positions - b.positions, axis=1)
+    return {name: round(float(m), 4) for name, m in zip(a.names, moved)}
+
+
+def _rounded(value) -> float | None:
+    return None if not np.isfinite(value) else round(float(value), 2)
