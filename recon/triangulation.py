@@ -101,7 +101,9 @@ def _mirrored_fits_better(cameras, uv, confidence, options, mirror, view) -> boo
     others = [v for v in range(len(cameras)) if v != view]
     if len(others) < 2:
         return False
-    points, _ = _robust_points([cameras[v] for v in others], uv[others], confidence[others], options)
+    points, _ = _robust_points(
+        [cameras[v] for v in others], uv[others], confidence[others], options
+    )
     cap = _inlier_px(cameras[view], options)
     used = confidence[view] >= options.min_confidence
     cost = []

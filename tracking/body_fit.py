@@ -9,8 +9,9 @@ is labelled by the capsule surface it lies nearest to, and the joints ``X (J, 3)
 with ``rho`` the soft L1 loss (points of the surface that belong to no bone, a chair, weigh
 like a distance of about ``e``, not its square), ``e`` the surface's sampling and ``s`` how far
 the starting joints may be trusted (only where the surface does not decide, as along a straight
-limb, does the start keep the joint). Labels are found again from the fitted body a few times.
-Unlike the tracker's fit, bone lengths change: this is what makes a template or a detector's
+limb, does the start keep the joint); no joint moves more than ``3 s`` along an axis, no radius
+more than doubles in a round (a capsule that swallowed a neighbour's surface would). Labels
+are found again from the fitted body a few times. Unlike the tracker's fit, bone lengths change: this is what makes a template or a detector's
 joints the subject's own.
 """
 
@@ -26,6 +27,8 @@ from tracking.errors import TrackingError
 from tracking.skeleton import Skeleton
 
 _RELABELS = 3
+_MAX_MOVE = 3.0  # priors: no joint moves farther than this from its start along any axis
+_MAX_RADIUS = 2.0  # times its radius at the start of a round, or the sampling
 
 
 @dataclass(frozen=True)
@@ -81,11 +84,13 @@ def _solve(joints, radii, start, points, labels, bones, edge, options) -> np.nda
         return np.concatenate([(distance - r[labels]) / edge, (X - start).ravel() / options.prior])
 
     x0 = np.concatenate([joints.ravel(), radii])
-    lower = np.concatenate([np.full(n, -np.inf), np.full(len(radii), 0.1 * edge)])
+    reach = _MAX_MOVE * options.prior
+    lower = np.concatenate([start.ravel() - reach, np.full(len(radii), 0.1 * edge)])
+    upper = np.concatenate([start.ravel() + reach, _MAX_RADIUS * np.maximum(radii, edge)])
     result = least_squares(
         residuals,
-        x0,
-        bounds=(lower, np.full(x0.size, np.inf)),
+        np.clip(x0, lower + 1e-12, upper - 1e-12),
+        bounds=(lower, upper),
         loss="soft_l1",
         jac_sparsity=_sparsity(labels, bones, n, len(radii)),
         max_nfev=50,

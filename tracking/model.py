@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from tracking.capsules import segment_distances
 from tracking.errors import TrackingError
+from tracking.neighbours import KnnIndex
 from tracking.skeleton import Skeleton
-from tracking.template import TemplateOptions, filled_surface, fit_body, in_contact
+from tracking.template import TemplateOptions, apart, filled_surface, fit_body, in_contact
 
 
 @dataclass(frozen=True, eq=False)
@@ -26,6 +27,9 @@ class SkinBoneModel:
         bounds: ``(B + 1,) int64``.
         edge: median edge length of the mesh, metres: its resolution, from which the defaults
             of the contact model are derived.
+        surroundings: ``(M, 3) float64`` vertices of the first mesh that are not the subject
+            (far from every bone: :func:`tracking.template.apart`), metres; later observed
+            points near them are not fitted (:meth:`subject_points`).
     """
 
     skeleton: Skeleton
@@ -35,6 +39,16 @@ class SkinBoneModel:
     parts: np.ndarray
     bounds: np.ndarray
     edge: float
+    surroundings: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+
+    def subject_points(self, points: np.ndarray) -> np.ndarray:
+        """``(N,) bool``: observed points ``(N, 3)`` farther than two model edges from the
+        first frame's surroundings (a static chair stays where it was: its points there get
+        no weight). Two edges: the same surface reconstructed again lies within about one."""
+        if len(self.surroundings) == 0:
+            return np.ones(len(points), bool)
+        _, distance = KnnIndex(self.surroundings).nearest(points)
+        return distance > 2 * self.edge
 
     @property
     def n_parts(self) -> int:
@@ -93,7 +107,11 @@ def build_model(
     trusted = np.ones(len(vertices), bool) if zncc is None else np.asarray(zncc) >= options.min_zncc
     body = fit_body(skeleton, vertices, distances, trusted)
     labels = body.labels(distances)
-    keep = trusted & ~in_contact(body, distances, labels, options.contact_edges * edge)
+    margin = options.contact_edges * edge + options.apart_radii * body.radii[labels]
+    surroundings = apart(body, distances, labels, margin)
+    keep = (
+        trusted & ~surroundings & ~in_contact(body, distances, labels, options.contact_edges * edge)
+    )
     remap = np.cumsum(keep) - 1
     kept_faces = remap[faces[keep[faces].all(axis=1)]]
     added, added_normals, added_faces, added_labels = filled_surface(
@@ -106,6 +124,7 @@ def build_model(
         np.vstack([kept_faces, added_faces + int(keep.sum())]),
         np.concatenate([labels[keep], added_labels]),
         edge,
+        vertices[surroundings],
     )
 
 
@@ -116,6 +135,7 @@ def _assembled(
     faces: np.ndarray,
     parts: np.ndarray,
     edge: float,
+    surroundings: np.ndarray | None = None,
 ) -> SkinBoneModel:
     """The model with its vertices sorted by bone."""
     if len(vertices) == 0:
@@ -131,6 +151,7 @@ def _assembled(
         parts[order],
         np.searchsorted(parts[order], np.arange(len(skeleton.bones) + 1)),
         edge,
+        np.empty((0, 3)) if surroundings is None else surroundings,
     )
 
 

@@ -41,15 +41,22 @@ class TemplateOptions:
             reconstruction's, not the body's).
         fill_edges: a capsule's surface farther than this many edges from every kept vertex
             of its part is missing from the mesh, and is added from the capsule.
+        apart_radii: a vertex farther outside its capsule's surface than this many of the
+            capsule's radii, plus ``contact_edges`` edges, is not the subject (a chair, the
+            floor): left out of the model, and kept as the surroundings, whose points later
+            frames do not fit to. One radius outside is twice the radius from the bone's
+            axis, where no body surface is (the fitted radius is the median distance of the
+            bone's own surface); the edges add the reconstruction's own noise.
     """
 
     fit: bool = True
     min_zncc: float = 0.3
     contact_edges: float = 2.0
     fill_edges: float = 0.75
+    apart_radii: float = 1.0
 
     def __post_init__(self):
-        for name in ("contact_edges", "fill_edges"):
+        for name in ("contact_edges", "fill_edges", "apart_radii"):
             if not getattr(self, name) >= 0:
                 raise TrackingError(f"{name} {getattr(self, name)}: must be >= 0")
         if not -1 <= self.min_zncc <= 1:
@@ -135,6 +142,13 @@ def _per_bone(distances, inside, labels, lengths, quantile: float) -> np.ndarray
         if values.size:
             radii[b] = float(np.percentile(values, quantile))
     return radii
+
+
+def apart(body: FittedBody, distances: np.ndarray, labels: np.ndarray, margin: float):
+    """``(N,) bool``: points farther outside their own capsule's surface than ``margin``
+    (metres, one per point or one for all): not the body's."""
+    surface = body.surface_distances(distances)[np.arange(len(labels)), labels]
+    return surface > margin
 
 
 def in_contact(body: FittedBody, distances: np.ndarray, labels: np.ndarray, margin: float):

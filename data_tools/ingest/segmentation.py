@@ -20,7 +20,7 @@ def _segmenter() -> PersonSegmenter:
     return PersonSegmenter()
 
 
-def person_mask(image: np.ndarray, options: MaskOptions = MaskOptions()) -> np.ndarray:
+def person_mask(image: np.ndarray, options: MaskOptions | None = None) -> np.ndarray:
     """``(H, W) bool``: where the model puts a person with probability over one half, in an
     ``(H, W, 3) uint8`` RGB image, cleaned up."""
-    return clean_mask(_segmenter().probability(image) > PROBABILITY, options)
+    return clean_mask(_segmenter().probability(image) > PROBABILITY, options or MaskOptions())

@@ -39,12 +39,12 @@ def frame_views(capture: Capture, frame: str | None = None) -> FrameViews:
     return FrameViews(frame, cameras, images, masks)
 
 
-def frame_hull(views: FrameViews, options: HullOptions = HullOptions()) -> Mesh:
+def frame_hull(views: FrameViews, options: HullOptions | None = None) -> Mesh:
     """The frame's visual hull (metres, outward vertex normals); the masks are required."""
     if views.masks is None:
         raise CaptureError("the skeleton fit needs masks/ (run `mvcap ingest` first)")
     try:
-        mesh = visual_hull(views.cameras, views.masks, options).mesh
+        mesh = visual_hull(views.cameras, views.masks, options or HullOptions()).mesh
     except ReconError as exc:
         raise CaptureError(f"frame {views.frame}: visual hull: {exc}") from None
     return mesh if mesh.normals is not None else mesh.with_vertex_normals()

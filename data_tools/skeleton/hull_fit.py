@@ -24,7 +24,7 @@ from tracking.observation import Observation
 from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
 from tracking.template import TemplateOptions
-from tracking.tracker import TrackOptions, Tracker
+from tracking.tracker import Tracker, TrackOptions
 
 _AXES = np.vstack([np.eye(3), -np.eye(3)])
 _SNAP_DEGREES = 25.0  # an up direction this close to a world axis is that axis
@@ -45,7 +45,9 @@ class HullFitOptions:
         if self.headings < 1:
             raise CaptureError(f"headings {self.headings}: must be >= 1")
         if self.up != "auto" and self.up not in _axis_names():
-            raise CaptureError(f"up {self.up!r}: expected auto or one of {', '.join(_axis_names())}")
+            raise CaptureError(
+                f"up {self.up!r}: expected auto or one of {', '.join(_axis_names())}"
+            )
 
 
 @dataclass(frozen=True, eq=False)

@@ -14,7 +14,7 @@ from data_tools.detect.mediapipe_models import PoseDetector
 from data_tools.errors import CaptureError
 from recon.camera import Camera
 from recon.triangulation import Triangulated, TriangulationOptions, triangulate
-from tracking.human import NAMES, PARENTS
+from tracking.human import NAMES, PARENTS, human_template
 from tracking.skeleton import Skeleton
 
 
@@ -36,10 +36,11 @@ def detect_views(images: list[np.ndarray]) -> Detections:
 def keypoint_skeleton(
     cameras: list[Camera],
     detections: Detections,
-    options: TriangulationOptions = TriangulationOptions(),
+    options: TriangulationOptions | None = None,
 ) -> tuple[Skeleton, Triangulated]:
     """The human skeleton (metres) from ``detections`` in the views of ``cameras``, and the
     triangulation it came from."""
+    options = options or TriangulationOptions()
     found = (detections.confidence >= options.min_confidence).sum(axis=1)
     if (found > 0).sum() < 2:
         raise CaptureError(
@@ -47,12 +48,33 @@ def keypoint_skeleton(
             "the keypoints method needs two (try --method hull)"
         )
     result = triangulate(cameras, detections.uv, detections.confidence, options, MIRROR)
-    joints = joints_from_landmarks(result.points)
+    joints = _leaves_filled(joints_from_landmarks(result.points))
     lost = [NAMES[j] for j in np.flatnonzero(~np.isfinite(joints).all(axis=1))]
     if lost:
         raise CaptureError(
             f"no two views agree on the {', '.join(lost)}: the keypoints method cannot place "
             "them (try --method hull)"
         )
-    parents = [-1 if PARENTS[n] is None else NAMES.index(PARENTS[n]) for n in NAMES]
-    return Skeleton(NAMES, parents, joints), result
+    return Skeleton(NAMES, _parents(), joints), result
+
+
+def _parents() -> list[int]:
+    return [-1 if PARENTS[n] is None else NAMES.index(PARENTS[n]) for n in NAMES]
+
+
+def _leaves_filled(joints: np.ndarray) -> np.ndarray:
+    """``(16, 3)`` with a lost hand, ankle or head put where the template has it: its bone
+    continues the parent's bone, with the template's length ratio to it (a small, fast hand
+    is the landmark detectors lose first; the body fit then finds it on the hull)."""
+    template, _ = human_template()
+    parents, rest = _parents(), template.positions
+    joints = joints.copy()
+    for j in range(len(NAMES)):
+        p = parents[j]
+        if j in parents or p < 0 or np.isfinite(joints[j]).all() or parents[p] < 0:
+            continue
+        g = parents[p]
+        bone = joints[p] - joints[g]
+        ratio = np.linalg.norm(rest[j] - rest[p]) / np.linalg.norm(rest[p] - rest[g])
+        joints[j] = joints[p] + ratio * bone
+    return joints

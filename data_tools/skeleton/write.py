@@ -109,12 +109,16 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
         skeleton, result = keypoint_skeleton(views.cameras, detections)
         _, radii = human_template(_height(skeleton))
         errors = np.where(result.inliers, result.errors, np.nan)
-        return skeleton, radii, {
-            "mirrored_views": [c.name for c, s in zip(views.cameras, result.swapped) if s],
-            "median_reprojection_px": {
-                c.name: _rounded(np.nanmedian(e)) for c, e in zip(views.cameras, errors)
+        return (
+            skeleton,
+            radii,
+            {
+                "mirrored_views": [c.name for c, s in zip(views.cameras, result.swapped) if s],
+                "median_reprojection_px": {
+                    c.name: _rounded(np.nanmedian(e)) for c, e in zip(views.cameras, errors)
+                },
             },
-        }
+        )
     if options.template is None:
         template, radii = human_template()
     else:
@@ -123,11 +127,15 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
     up = up_direction(mesh, views.cameras, options.hull.up)
     fit = fit_template(template, radii, mesh, up, options.hull)
     scale = _height(fit.skeleton) / max(_height(template), 1e-9)
-    return fit.skeleton, radii * scale, {
-        "up": up.round(4).tolist(),
-        "heading_deg": fit.heading,
-        "rms_m_by_heading": {f"{h:g}": round(r, 5) for h, r in fit.rms_by_heading.items()},
-    }
+    return (
+        fit.skeleton,
+        radii * scale,
+        {
+            "up": up.round(4).tolist(),
+            "heading_deg": fit.heading,
+            "rms_m_by_heading": {f"{h:g}": round(r, 5) for h, r in fit.rms_by_heading.items()},
+        },
+    )
 
 
 def _height(skeleton: Skeleton) -> float:

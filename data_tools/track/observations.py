@@ -92,3 +92,16 @@ def observation_from_mesh(mesh: Mesh, path: Path, options: TrackOptions) -> Obse
         return Observation(mesh.vertices, mesh.normals, zncc)
     except TrackingError as exc:
         raise CaptureError(f"{path}: {exc}") from None
+
+
+def without_surroundings(observation: Observation, model: SkinBoneModel) -> Observation:
+    """The observation without its points on the first frame's surroundings (what the model
+    left out as not the subject: :meth:`SkinBoneModel.subject_points`)."""
+    keep = model.subject_points(observation.points)
+    if keep.all() or not keep.any():
+        return observation
+    return Observation(
+        observation.points[keep],
+        None if observation.normals is None else observation.normals[keep],
+        None if observation.zncc is None else observation.zncc[keep],
+    )

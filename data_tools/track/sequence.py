@@ -7,7 +7,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 from data_tools.track.fit import check_fit
-from data_tools.track.observations import load_observation, model_from_mesh, read_mesh
+from data_tools.track.observations import (
+    load_observation,
+    model_from_mesh,
+    read_mesh,
+    without_surroundings,
+)
 from data_tools.track.settings import TrackSettings
 from tracking.skeleton import Skeleton
 from tracking.solver import FitResult
@@ -39,6 +44,7 @@ def track_sequence(
     tracker.on_fit = on_fit
     for frame in frames:
         observation, reason = load_observation(folder / f"{frame}.ply", tracker.options)
+        observation = observation and without_surroundings(observation, model)
         fitted = tracker.step(observation) if observation else tracker.carry(reason)
         on_frame(frame, fitted)
     return tracker

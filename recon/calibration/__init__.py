@@ -1,4 +1,5 @@
-"""Calibration readers and writers: COLMAP, EasyMocap yml, OpenCV xml, Middlebury par, Pose2Sim TOML."""
+"""Calibration readers and writers: COLMAP, EasyMocap yml, OpenCV xml, Middlebury par,
+Pose2Sim TOML."""
 
 from recon.calibration.colmap import read_colmap, write_colmap_text
 from recon.calibration.easymocap import read_easymocap, write_easymocap

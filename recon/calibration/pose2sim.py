@@ -40,7 +40,7 @@ def read_pose2sim_toml(path: Path) -> list[Camera]:
         if table.get("fisheye", False):
             raise CalibrationError(f"{path}: [{key}] is a fisheye camera, which mvcap cannot model")
         try:
-            width, height = (int(round(float(v))) for v in table["size"])
+            width, height = (round(float(v)) for v in table["size"])
             K = np.asarray(table["matrix"], dtype=np.float64).reshape(3, 3)
             dist = np.asarray(table["distortions"], dtype=np.float64).ravel()
             rvec = np.asarray(table["rotation"], dtype=np.float64).reshape(3)
@@ -48,7 +48,9 @@ def read_pose2sim_toml(path: Path) -> list[Camera]:
         except (TypeError, ValueError) as exc:
             raise CalibrationError(f"{path}: [{key}]: {exc}") from None
         R = cv2.Rodrigues(rvec)[0]
-        cameras.append(checked_camera(path, str(table.get("name", key)), K, dist, R, t, width, height))
+        cameras.append(
+            checked_camera(path, str(table.get("name", key)), K, dist, R, t, width, height)
+        )
     if not cameras:
         raise CalibrationError(f"{path}: no camera tables")
     return cameras
