@@ -10,9 +10,9 @@ with ``rho`` the soft L1 loss (points of the surface that belong to no bone, a c
 like a distance of about ``e``, not its square), ``e`` the surface's sampling and ``s`` how far
 the starting joints may be trusted (only where the surface does not decide, as along a straight
 limb, does the start keep the joint); no joint moves more than ``3 s`` along an axis, no radius
-more than doubles in a round (a capsule that swallowed a neighbour's surface would). Labels
-are found again from the fitted body a few times. Unlike the tracker's fit, bone lengths change: this is what makes a template or a detector's
-joints the subject's own.
+more than doubles in a round (a capsule that swallowed a neighbour's surface would). Labels are
+found again from the fitted body a few times. Unlike the tracker's fit, bone lengths change:
+this is what makes a template or a detector's joints the subject's own.
 """
 
 from __future__ import annotations

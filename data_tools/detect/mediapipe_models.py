@@ -2,9 +2,9 @@
 
 MediaPipe 0.10.14 carries ``pose_landmark_full.tflite`` and ``pose_detection.tflite`` (the
 landmarker, whose segmentation is used for masks) inside its wheel and runs them on the CPU,
-offline. It is the optional ``pose`` extra: its wheel asks for the GUI build of OpenCV (which would replace the
-headless one mvcap needs) and for jax (which its pose solution does not use), so it is
-installed without its own dependencies (``make pose``, or the two pip commands of
+offline. It is the optional ``pose`` extra: its wheel asks for the GUI build of OpenCV (which
+would replace the headless one mvcap needs) and for jax (which its pose solution does not use),
+so it is installed without its own dependencies (``make pose``, or the two pip commands of
 :data:`INSTALL`); docs/skeleton.md says why.
 """
 

@@ -1,0 +1,113 @@
+"""`mvcap skeleton`'s parts: the hull fit of the human template on a synthetic frame with
+known joints, the body fit's joints onto the medial axis, the surroundings left out of the
+model, and the detector paths (skipped, with what to install, without the pose extra)."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
+from data_tools.errors import CaptureError
+from data_tools.skeleton.hull_fit import fit_template
+from data_tools.synth.humanoid import make_humanoid
+from recon.mesh import Mesh
+from tracking.body_fit import fit_body_to_surface
+from tracking.human import human_template
+from tracking.model import build_model
+from tracking.skeleton import Skeleton
+
+EDGE = 0.02
+NO_POSE = pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {INSTALL}")
+
+
+@pytest.fixture(scope="module")
+def human():
+    scene = make_humanoid(n_cameras=2, resolution=(32, 24))
+    pose = scene.poses[0]
+    skeleton = scene.body.skeleton
+    truth = Skeleton(skeleton.names, skeleton.parents, scene.body.joints(pose))
+    return truth, scene.body.surface_mesh(pose, EDGE)
+
+
+def turned(mesh: Mesh, truth: Skeleton, degrees: float, shift) -> tuple[Mesh, Skeleton]:
+    """The frame turned about +Z and moved: the fit must find the heading."""
+    a = np.deg2rad(degrees)
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    moved = Mesh(mesh.vertices @ R.T + shift, mesh.faces, mesh.normals @ R.T)
+    joints = truth.positions @ R.T + shift
+    return moved, Skeleton(truth.names, truth.parents, joints)
+
+
+def test_the_hull_fit_finds_a_turned_and_moved_human(human):
+    truth, mesh = human
+    mesh, truth = turned(mesh, truth, 110.0, [0.7, -0.4, 0.0])
+    template, radii = human_template(1.6)  # the wrong height: scaled to the hull's
+    fit = fit_template(template, radii, mesh, np.array([0.0, 0.0, 1.0]))
+    error = np.linalg.norm(fit.skeleton.positions - truth.positions, axis=1)
+    assert error.mean() < 0.02, error.round(3)
+    assert abs((fit.heading - 110.0 + 180) % 360 - 180) <= 45
+
+
+def test_the_body_fit_moves_joints_onto_the_medial_axis(human):
+    truth, mesh = human
+    rng = np.random.default_rng(0)
+    start = Skeleton(truth.names, truth.parents, truth.positions + rng.normal(0, 0.03, (16, 3)))
+    _, radii = human_template()
+    fitted, fitted_radii = fit_body_to_surface(start, radii * 1.3, mesh.vertices, EDGE)
+    before = np.linalg.norm(start.positions - truth.positions, axis=1)
+    after = np.linalg.norm(fitted.positions - truth.positions, axis=1)
+    assert after.mean() < 0.5 * before.mean(), (before.mean(), after.mean())
+    limbs = [4, 5, 7, 8, 10, 11, 13, 14]  # forearms, upper arms, thighs, shins: seen whole
+    assert np.abs(fitted_radii - radii)[limbs].max() < 0.01
+
+
+def test_a_chair_is_left_out_of_the_model_and_its_points_get_no_weight(human):
+    truth, mesh = human
+    grid = np.stack(np.meshgrid(*[np.arange(0, 0.4, EDGE)] * 2), axis=-1).reshape(-1, 2)
+    seat = np.column_stack([grid + [0.5, 0.3], np.full(len(grid), 0.5)])  # beside the legs
+    faces = np.array([[0, 1, 2]]) + len(mesh.vertices)
+    vertices = np.vstack([mesh.vertices, seat])
+    normals = np.vstack([mesh.normals, np.tile([0, 0, 1.0], (len(seat), 1))])
+    model = build_model(truth, vertices, normals, np.vstack([mesh.faces, faces]))
+    assert len(model.surroundings) == len(seat)
+    assert not model.subject_points(seat + [0, 0, 0.005]).any()
+    assert model.subject_points(mesh.vertices).mean() > 0.99
+
+
+def test_without_the_pose_extra_the_detector_says_what_to_install(monkeypatch):
+    for name in ("mediapipe", "mediapipe.python", "mediapipe.python.solutions"):
+        monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(CaptureError, match="make pose"):
+        require_mediapipe()
+
+
+@NO_POSE
+def test_segmentation_masks_match_background_subtraction_on_the_uu_recording(tmp_path, shared_data):
+    """One frame of the real recording: the person-segmentation masks against those made with
+    the empty-room plate (which also hold the chair the person sits on, so the IoU is the
+    person's share of person and chair)."""
+    from data_tools.capture.load import load_capture
+    from data_tools.ingest.frames import IngestOptions, ingest
+    from data_tools.ingest.import_opencv import import_opencv
+    from data_tools.ingest.options import ImportOptions
+
+    import_opencv(
+        shared_data / "uu-4cam-seated",
+        tmp_path / "bg",
+        ImportOptions("alt_calib_AIsvb/{cam}_config.xml", link=True),
+    )
+    import_opencv(
+        shared_data / "uu-4cam-seated",
+        tmp_path / "seg",
+        ImportOptions("alt_calib_AIsvb/{cam}_config.xml", link=True),
+    )
+    ingest(tmp_path / "bg", IngestOptions(200, 201), log=lambda _: None)
+    ingest(tmp_path / "seg", IngestOptions(200, 201, masks_from="segmentation"), lambda _: None)
+    bg, seg = load_capture(tmp_path / "bg"), load_capture(tmp_path / "seg")
+    for cam in bg.camera_names:
+        a, b = bg.mask(cam, "000200"), seg.mask(cam, "000200")
+        assert (a & b).sum() / (a | b).sum() > 0.6, cam
+        assert (b & ~a).sum() < 0.05 * b.sum(), cam  # the person lies inside person and chair

@@ -1,0 +1,71 @@
+"""Robust triangulation on synthetic views with known points: noise, a wrong view, a view
+whose left and right labels are swapped, lens distortion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from data_tools.synth.cameras import ring_cameras
+from recon.camera import Camera
+from recon.errors import ReconError
+from recon.triangulation import triangulate
+
+N_POINTS = 12
+MIRROR = np.array([1, 0, 3, 2, 5, 4, 7, 6, 9, 8, 11, 10])  # pairs of "left" and "right"
+
+
+@pytest.fixture(scope="module")
+def scene():
+    rng = np.random.default_rng(3)
+    cameras = ring_cameras(6, [0, 0, 1.0], 3.5, (0, 10, 20), (640, 480), rng=rng)
+    distortion = np.array([-0.2, 0.05, 0.001, -0.001, 0, 0, 0, 0])
+    cameras = [Camera(c.name, c.K, distortion, c.R, c.t, c.width, c.height) for c in cameras]
+    points = rng.uniform([-0.4, -0.3, 0.2], [0.4, 0.3, 1.8], (N_POINTS, 3))
+    uv = np.stack([cam.project(points)[0] for cam in cameras])
+    return cameras, points, uv, rng
+
+
+def test_noisy_views_give_the_points(scene):
+    cameras, points, uv, rng = scene
+    noisy = uv + rng.normal(0, 1.0, uv.shape)
+    result = triangulate(cameras, noisy, np.full(uv.shape[:2], 0.9))
+    assert np.linalg.norm(result.points - points, axis=1).max() < 0.01
+    assert result.inliers.all()
+
+
+def test_one_wrong_view_is_left_out(scene):
+    cameras, points, uv, rng = scene
+    wrong = uv + rng.normal(0, 1.0, uv.shape)
+    wrong[2] += rng.uniform(60, 120, (N_POINTS, 2))  # another person, a mislabelled limb
+    result = triangulate(cameras, wrong, np.full(uv.shape[:2], 0.9))
+    assert np.linalg.norm(result.points - points, axis=1).max() < 0.01
+    assert not result.inliers[2].any() and result.inliers[[0, 1, 3, 4, 5]].all()
+
+
+def test_a_swapped_view_is_mirrored_back(scene):
+    cameras, points, uv, rng = scene
+    swapped = uv + rng.normal(0, 1.0, uv.shape)
+    swapped[4] = swapped[4, MIRROR]
+    plain = triangulate(cameras, swapped, np.full(uv.shape[:2], 0.9))
+    result = triangulate(cameras, swapped, np.full(uv.shape[:2], 0.9), mirror=MIRROR)
+    assert result.swapped.tolist() == [False] * 4 + [True, False]
+    assert result.inliers.all() and not plain.inliers[4].all()
+    assert np.linalg.norm(result.points - points, axis=1).max() < 0.01
+
+
+def test_unconfident_and_missing_detections_are_not_used(scene):
+    cameras, points, uv, _ = scene
+    confidence = np.full(uv.shape[:2], 0.9)
+    confidence[1:, 0] = 0.1  # point 0 is confident in one view only
+    missing = uv.copy()
+    missing[:, 1] = np.nan
+    result = triangulate(cameras, missing, confidence)
+    assert np.isnan(result.points[:2]).all()
+    assert np.linalg.norm(result.points[2:] - points[2:], axis=1).max() < 1e-6
+
+
+def test_bad_shapes_are_refused(scene):
+    cameras, _, uv, _ = scene
+    with pytest.raises(ReconError, match="detections"):
+        triangulate(cameras[:3], uv, np.ones(uv.shape[:2]))
