@@ -36,6 +36,7 @@ _SEARCH_VOXELS = 512  # the bounding pass carves at most a 512^3 grid
 _SEARCH_TOP_LEVEL = 5
 _CHUNK = 1 << 18  # cells bounded at once (memory: about 20 bytes per cell and camera)
 _MAX_VOXELS = 400_000_000  # 1.6 GB of float32 field
+_AUTO_SIDE = 256  # voxels along the subject's longest side, at least, for voxel="auto"
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,9 @@ class HullOptions:
         voxel: finest voxel edge in metres, or ``"auto"`` (default): ``pixels_per_voxel`` times
             the median over the cameras of their pixel footprint at the subject (distance from
             the camera centre to the subject divided by the focal length; the subject is where
-            the viewing rays through the silhouettes' centroids meet).
+            the viewing rays through the silhouettes' centroids meet), but no finer than a
+            256th of the subject's longest side and coarse enough for the memory the caller
+            allows; in the calibration's unit, whatever it is.
         pixels_per_voxel: image pixels per voxel edge for ``voxel="auto"``; default 3.
         max_misses: k, how many silhouettes (of the cameras that see it) a point may fall
             outside and still be kept, for noisy masks; default 0.
@@ -115,6 +118,8 @@ def visual_hull(
     centre = _rays_meeting_point(sils)
     voxel = _voxel(options, cameras, centre)
     lo, hi = _subject_box(sils, centre, voxel, min_views, options.max_misses)
+    if options.voxel == "auto":
+        voxel = _subject_voxel(lo, hi, voxel, min(max_voxels, _MAX_VOXELS))
     grid = _fine_grid(lo, hi, voxel, min(max_voxels, _MAX_VOXELS))
     rule = _Rule(options.max_misses, min_views, -voxel)
     field, exact = _dense_field(grid, _carve(sils, grid, _TOP_LEVEL, rule))
@@ -221,6 +226,18 @@ def _rays_meeting_point(sils: list[Silhouette]) -> np.ndarray:
             "(need at least two cameras with foreground, looking from different directions)"
         )
     return np.linalg.solve(normal_sum, rhs)
+
+
+def _subject_voxel(lo: np.ndarray, hi: np.ndarray, voxel: float, max_voxels: int) -> float:
+    """The auto voxel, no finer than the subject's longest side over ``_AUTO_SIDE`` and coarse
+    enough for the grid to fit in ``max_voxels``: both in the calibration's own unit, so
+    that a subject in a normalised frame (inside the unit sphere) or in millimetres gets the
+    same number of voxels across as one in metres."""
+    voxel = max(voxel, float(np.max(hi - lo)) / _AUTO_SIDE)
+    cell = 2**_TOP_LEVEL
+    while np.prod(np.maximum(np.ceil((hi - lo) / voxel / cell), 1) * cell) > max_voxels:
+        voxel *= 1.05
+    return voxel
 
 
 def _fine_grid(lo: np.ndarray, hi: np.ndarray, voxel: float, max_voxels: int) -> Grid:

@@ -7,7 +7,7 @@ import pytest
 
 from data_tools.ingest.middlebury import load_middlebury
 from data_tools.synth.cameras import look_at
-from recon.camera import as_distortion
+from recon.camera import Camera, as_distortion
 from recon.errors import ReconError
 from recon.metrics import distance_to_mesh, reprojection_iou
 from recon.visual_hull import HullOptions, visual_hull
@@ -243,3 +243,22 @@ def test_bad_input_is_one_line_error(rig, sphere_masks):
     shifted = [np.roll(m, 60, axis=1) if i % 2 else m for i, m in enumerate(sphere_masks)]
     with pytest.raises(ReconError, match="no common volume"):
         visual_hull(rig, shifted, HullOptions(min_views=len(rig)))
+
+
+def test_the_auto_voxel_follows_the_subject_in_any_unit_and_fits_the_memory():
+    """The same sphere and rig in metres, in millimetres, and with a memory that holds only a
+    coarse grid: the auto voxel scales with the unit (the same grid), and gives way to the
+    memory instead of refusing; an explicit voxel is still refused."""
+    cams = _rig((320, 240))[::4]
+    masks = _masks(cams, "sphere")
+    metres = visual_hull(cams, masks)
+    mm = [Camera(c.name, c.K, c.dist, c.R, 1000 * c.t, c.width, c.height) for c in cams]
+    millimetres = visual_hull(mm, masks)
+    assert millimetres.volume.grid.voxel == pytest.approx(1000 * metres.volume.grid.voxel)
+    assert millimetres.volume.grid.shape == metres.volume.grid.shape
+    budget = int(np.prod(metres.volume.grid.shape) / 20)
+    coarse = visual_hull(cams, masks, max_voxels=budget)
+    assert np.prod(coarse.volume.grid.shape) <= budget
+    assert coarse.volume.grid.voxel > 2 * metres.volume.grid.voxel
+    with pytest.raises(ReconError, match="use a larger voxel"):
+        visual_hull(cams, masks, HullOptions(voxel=metres.volume.grid.voxel), max_voxels=budget)
