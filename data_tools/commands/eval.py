@@ -56,6 +56,14 @@ def add_parser(subparsers) -> None:
         help="a vertex farther than M metres from the true surface is wrong, for the ZNCC AUC "
         f"(default {defaults.wrong_beyond:g})",
     )
+    p.add_argument(
+        "--keypoints",
+        nargs="?",
+        const="",
+        metavar="CAMS",
+        help="no ground truth needed: tracked joints against the pose detector's keypoints in "
+        "the cameras the skeleton fit left out (or CAMS, comma-separated)",
+    )
     p.add_argument("--force", action="store_true", help="rerun the --methods trackers")
     p.add_argument("--quiet", action="store_true", help="print only the summary")
     p.set_defaults(run=run)
@@ -70,6 +78,15 @@ def run(args) -> int:
             complete_within=args.complete_within, wrong_beyond=args.wrong_beyond
         )
     methods = parse_methods(args.methods)
+    if args.keypoints is not None:
+        from data_tools.evaluation.keypoints import score_keypoints
+        from data_tools.pipeline.record import read_state
+
+        capture = args.capture or Path(read_state(args.out).get("capture") or args.out)
+        cams = [c for c in args.keypoints.split(",") if c] or None
+        print("\n".join(score_keypoints(args.out, capture, cams)))
+        if args.gt is None:
+            return 0
     say = (lambda _: None) if args.quiet else print
     print(score_run(args.out, args.gt, args.capture, methods, options, args.force, say))
     return 0

@@ -9,6 +9,7 @@ import matplotlib
 
 from data_tools.files.atomic import replaced_folder
 from data_tools.report.inputs import Run, load_run
+from data_tools.report.keypoint_section import keypoint_section
 from data_tools.report.options import ReportOptions
 from data_tools.report.page import listing, paragraph, write_page
 from data_tools.report.score_sections import joint_section, reconstruction_section, timing_section
@@ -33,6 +34,7 @@ def write_report(out: Path, capture: Path | None, options: ReportOptions) -> Pat
             make(run, folder, options)
             for make in (
                 joint_section,
+                keypoint_section,
                 reconstruction_section,
                 timing_section,
                 zncc_section,
