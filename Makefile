@@ -8,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.mvcap-installed
 DEMO := out/demo
 
-.PHONY: demo test lint format bench minimums blender system-deps clean
+.PHONY: demo test lint format bench minimums blender pose system-deps clean
 
 # paper-cg rendered once (synth replaces the folder only when complete), then run, eval and
 # report; a rerun resumes (--force: a changed default configuration redoes only what it changes).
@@ -44,6 +44,13 @@ blender: .venv-blender/bin/python
 	@command -v python3.11 >/dev/null || { echo "bpy 5.0 needs python3.11 on PATH" >&2; exit 1; }
 	python3.11 -m venv .venv-blender
 	.venv-blender/bin/python -m pip install -q "bpy==5.0.1"
+
+# MediaPipe for `mvcap skeleton --method keypoints` and `ingest --masks segmentation` (the pose
+# extra), in .venv beside the headless OpenCV: its wheel's own dependencies would bring the GUI
+# OpenCV (replacing the headless cv2 binary) and jax, so it goes in with --no-deps. cp311 only.
+pose: $(STAMP)
+	$(BIN)/python -m pip install -q -e '.[pose]'
+	$(BIN)/python -m pip install -q --no-deps "mediapipe==0.10.14"
 
 system-deps:
 	@if ! /sbin/ldconfig -p 2>/dev/null | grep -q 'libusb-1\.0\.so\.0'; then \

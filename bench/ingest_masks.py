@@ -5,7 +5,8 @@ room (its background videos: real noise, compression and light). The first half 
 background video trains the methods, the composites use the second half, shifted by a random
 sub-pixel amount as when a camera is nudged between the background and the take (mvcap aligns
 its plate, the OpenCV methods cannot). IoU against the true masks, per method, with the body in
-its own colours and camouflaged (60% room colour).
+its own colours and camouflaged (60% room colour). With the pose extra, also the masks
+`mvcap ingest --masks segmentation` makes without any plate.
 
     .venv/bin/python -m bench ingest_masks
 """
@@ -21,7 +22,9 @@ import numpy as np
 from bench.common import save
 from data_tools.ingest.background import align_background, background_from_frames
 from data_tools.ingest.import_opencv import ImportOptions, import_opencv
+from data_tools.detect.mediapipe_models import mediapipe_available
 from data_tools.ingest.masks import clean_mask, foreground_mask
+from data_tools.ingest.segmentation import person_mask
 from data_tools.ingest.video import read_frames, video_info
 from data_tools.synth.body import Pose
 from data_tools.synth.composite import composite
@@ -81,6 +84,13 @@ def main(argv: list[str]) -> None:
             ours = [foreground_mask(image, background) for image, _ in shots]
             seconds.setdefault("mvcap", []).append((time.perf_counter() - t0) / len(shots))
             _score(scores, key, "mvcap", ours, shots)
+            if mediapipe_available():  # no plate at all: the pose extra's person segmentation
+                t0 = time.perf_counter()
+                masks = [person_mask(image) for image, _ in shots]
+                seconds.setdefault("segmentation", []).append(
+                    (time.perf_counter() - t0) / len(shots)
+                )
+                _score(scores, key, "segmentation", masks, shots)
             for name, make in _opencv_methods().items():
                 model = make()
                 for frame in train:

@@ -53,12 +53,14 @@ class HullFitOptions:
 @dataclass(frozen=True, eq=False)
 class HullFit:
     """Attributes: ``skeleton`` (the fitted joints, metres); ``rms`` (the fit's weighted RMS
-    residual, metres); ``heading`` (degrees) of the start it came from; ``rms_by_heading``."""
+    residual, metres); ``heading`` (degrees) and ``arms`` of the start it came from;
+    ``rms_by_start``: every start's residual, by ``"heading arms"``."""
 
     skeleton: Skeleton
     rms: float
     heading: float
-    rms_by_heading: dict[float, float]
+    arms: str
+    rms_by_start: dict[str, float]
 
 
 def _axis_names() -> list[str]:
@@ -99,29 +101,56 @@ def fit_template(
     up: np.ndarray,
     options: HullFitOptions = HullFitOptions(),
 ) -> HullFit:
-    """The template fitted to ``mesh`` (the frame's hull, metres) from ``options.headings``
-    upright starts; the one with the smallest residual is kept."""
+    """The template fitted to ``mesh`` (the frame's hull, metres): first from
+    ``options.headings`` upright starts in the template's own pose, then, for the two best
+    headings, with the arms of a human template set otherwise (:data:`ARM_STARTS`: the ICP
+    does not swing an arm from the A-pose to one held in front of the chest); the fit with
+    the smallest residual is kept."""
     template, radii = _scaled(template, radii, mesh, up)
     tracker = _tracker(template, radii, mesh_resolution(mesh.vertices, mesh.faces))
     observation = Observation(mesh.vertices, mesh.normals)
     fits = {}
     for heading in np.arange(options.headings) * 360.0 / options.headings:
-        start = _start(tracker.space, mesh, up, heading)
-        result, rms = tracker.fit_from(observation, start)
-        fits[float(heading)] = (rms, result.pose)
-    heading = min(fits, key=lambda h: fits[h][0])
-    rms, pose = fits[heading]
-    skeleton = Skeleton(template.names, template.parents, tracker.space.joints(pose))
-    return HullFit(skeleton, rms, heading, {h: r for h, (r, _) in fits.items()})
+        start = _start(tracker.space, mesh, up, float(heading))
+        fits[(float(heading), "template")] = tracker.fit_from(observation, start)
+    best = sorted(fits, key=lambda key: fits[key][1])[:2]
+    for heading, _ in best if set(ARM_JOINTS) <= set(template.names) else ():
+        for arms in ARM_STARTS:
+            start = _with_arms(tracker.space, _start(tracker.space, mesh, up, heading), arms)
+            fits[(heading, arms)] = tracker.fit_from(observation, start)
+    key = min(fits, key=lambda k: fits[k][1])
+    result, rms = fits[key]
+    skeleton = Skeleton(template.names, template.parents, tracker.space.joints(result.pose))
+    by_start = {f"{h:g} {arms}": round(r, 5) for (h, arms), (_, r) in fits.items()}
+    return HullFit(skeleton, rms, key[0], key[1], by_start)
 
 
-def refit(skeleton: Skeleton, radii: np.ndarray, mesh: Mesh) -> tuple[Skeleton, float]:
-    """``skeleton`` (already near the subject) fitted to ``mesh`` from its own pose, bone
-    lengths kept: the joints and the residual (metres)."""
-    tracker = _tracker(skeleton, radii, mesh_resolution(mesh.vertices, mesh.faces))
-    result, rms = tracker.fit_from(Observation(mesh.vertices, mesh.normals), tracker.space.rest())
-    joints = tracker.space.joints(result.pose)
-    return Skeleton(skeleton.names, skeleton.parents, joints), rms
+# Arm starts of the human template besides its own A-pose: for each arm, the directions
+# (template frame: facing -Y, left on +X, up +Z) of the upper arm and of the forearm.
+ARM_STARTS = {
+    "down": ((0.17, 0.0, -0.98), (0.17, 0.0, -0.98)),
+    "out": ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
+    "forward": ((0.2, -0.5, -0.84), (-0.2, -0.8, 0.56)),
+    "folded": ((0.3, -0.3, -0.9), (-0.85, -0.5, 0.15)),
+}
+ARM_JOINTS = ("l_shoulder", "l_elbow", "l_hand", "r_shoulder", "r_elbow", "r_hand")
+
+
+def _with_arms(space: PoseSpace, pose: Pose, arms: str) -> Pose:
+    """``pose`` with both arms turned to ``ARM_STARTS[arms]`` (world rotations: the body's
+    turn, then each bone from its template direction to the new one)."""
+    names, rest = space.skeleton.names, space.skeleton.positions
+    turn = pose.rotations[0]
+    rotations = pose.rotations.copy()
+    for side, mirror in (("l", 1.0), ("r", -1.0)):
+        chain = [names.index(f"{side}_{part}") for part in ("shoulder", "elbow", "hand")]
+        for joint, child, direction in zip(chain, chain[1:], ARM_STARTS[arms]):
+            target = np.array(direction) * [mirror, 1.0, 1.0]
+            rotations[joint] = turn @ _aligning(
+                target / np.linalg.norm(target), rest[child] - rest[joint]
+            )
+        rotations[chain[2]] = rotations[chain[1]]
+    return Pose(pose.root, rotations)
 
 
 def _tracker(template: Skeleton, radii: np.ndarray, edge: float) -> Tracker:
@@ -152,11 +181,16 @@ def _start(space: PoseSpace, mesh: Mesh, up: np.ndarray, heading: float) -> Pose
     return Pose(root, np.tile(turn, (space.skeleton.n_joints, 1, 1)))
 
 
-def _aligning(up: np.ndarray) -> np.ndarray:
-    """A rotation taking +Z to ``up``."""
-    z = np.array([0.0, 0.0, 1.0])
+def _aligning(up: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
+    """A rotation taking the direction ``z`` (default +Z) to the unit ``up``."""
+    z = np.array([0.0, 0.0, 1.0]) if z is None else z / np.linalg.norm(z)
     axis = np.cross(z, up)
-    if np.linalg.norm(axis) < 1e-9:
-        return np.eye(3) if up @ z > 0 else np.diag([1.0, -1.0, -1.0])
+    if np.linalg.norm(axis) < 1e-9:  # parallel, or opposite: half a turn about a normal
+        normal = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
+        return (
+            np.eye(3)
+            if up @ z > 0
+            else Rotation.from_rotvec(np.pi * normal / np.linalg.norm(normal)).as_matrix()
+        )
     angle = np.arctan2(np.linalg.norm(axis), z @ up)
     return Rotation.from_rotvec(angle * axis / np.linalg.norm(axis)).as_matrix()

@@ -133,7 +133,8 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
         {
             "up": up.round(4).tolist(),
             "heading_deg": fit.heading,
-            "rms_m_by_heading": {f"{h:g}": round(r, 5) for h, r in fit.rms_by_heading.items()},
+            "arms": fit.arms,
+            "rms_m_by_start": fit.rms_by_start,
         },
     )
 
