@@ -10,7 +10,8 @@ with ``rho`` the soft L1 loss (points of the surface that belong to no bone, a c
 like a distance of about ``e``, not its square), ``e`` the surface's sampling and ``s`` how far
 the starting joints may be trusted (only where the surface does not decide, as along a straight
 limb, does the start keep the joint); no joint moves more than ``3 s`` along an axis, no radius
-more than doubles in a round (a capsule that swallowed a neighbour's surface would). Labels are
+grows past 1.5 times the one it starts from (a visual hull is fatter than the body where
+cameras are few, and a capsule that swallowed a neighbour's surface or a chair would). Labels are
 found again from the fitted body a few times. Unlike the tracker's fit, bone lengths change:
 this is what makes a template or a detector's joints the subject's own.
 """
@@ -28,7 +29,7 @@ from tracking.skeleton import Skeleton
 
 _RELABELS = 3
 _MAX_MOVE = 3.0  # priors: no joint moves farther than this from its start along any axis
-_MAX_RADIUS = 2.0  # times its radius at the start of a round, or the sampling
+_MAX_RADIUS = 1.5  # times the radius it starts from (or the sampling): a hull is fatter
 
 
 @dataclass(frozen=True)
@@ -62,17 +63,20 @@ def fit_body_to_surface(
         raise TrackingError(f"{len(skeleton.bones)} bones need {len(skeleton.bones)} radii")
     start = skeleton.positions.copy()
     joints, radii = start.copy(), np.asarray(radii, dtype=np.float64).copy()
+    limits = _MAX_RADIUS * np.maximum(radii, edge)
     bones = skeleton.bones
     for _ in range(_RELABELS):
         surface = segment_distances(points, joints[bones]) - radii
         labels = np.argmin(np.abs(surface), axis=1)
         near = np.abs(surface[np.arange(len(points)), labels]) <= options.reach * radii[labels]
-        solution = _solve(joints, radii, start, points[near], labels[near], bones, edge, options)
+        solution = _solve(
+            joints, radii, limits, start, points[near], labels[near], bones, edge, options
+        )
         joints, radii = solution[: joints.size].reshape(-1, 3), solution[joints.size :]
     return Skeleton(skeleton.names, skeleton.parents, joints), radii
 
 
-def _solve(joints, radii, start, points, labels, bones, edge, options) -> np.ndarray:
+def _solve(joints, radii, limits, start, points, labels, bones, edge, options) -> np.ndarray:
     n = joints.size
 
     def residuals(x):
@@ -86,7 +90,7 @@ def _solve(joints, radii, start, points, labels, bones, edge, options) -> np.nda
     x0 = np.concatenate([joints.ravel(), radii])
     reach = _MAX_MOVE * options.prior
     lower = np.concatenate([start.ravel() - reach, np.full(len(radii), 0.1 * edge)])
-    upper = np.concatenate([start.ravel() + reach, _MAX_RADIUS * np.maximum(radii, edge)])
+    upper = np.concatenate([start.ravel() + reach, limits])
     result = least_squares(
         residuals,
         np.clip(x0, lower + 1e-12, upper - 1e-12),

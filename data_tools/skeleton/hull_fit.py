@@ -28,6 +28,7 @@ from tracking.tracker import Tracker, TrackOptions
 
 _AXES = np.vstack([np.eye(3), -np.eye(3)])
 _SNAP_DEGREES = 25.0  # an up direction this close to a world axis is that axis
+_SEARCH_COARSENING = 2  # the starts are compared at twice the edge (a quarter of the points)
 _RADIUS_SHARE = 0.15  # of its length: a bone's radius in a template that gives none
 
 
@@ -53,13 +54,14 @@ class HullFitOptions:
 @dataclass(frozen=True, eq=False)
 class HullFit:
     """Attributes: ``skeleton`` (the fitted joints, metres); ``rms`` (the fit's weighted RMS
-    residual, metres); ``heading`` (degrees) and ``arms`` of the start it came from;
-    ``rms_by_start``: every start's residual, by ``"heading arms"``."""
+    residual, metres); ``heading`` (degrees) and ``start`` (its name: the heading, then the
+    limb starts tried from it) of the start it came from; ``rms_by_start``: every start's
+    residual (on the coarse search), by name."""
 
     skeleton: Skeleton
     rms: float
     heading: float
-    arms: str
+    start: str
     rms_by_start: dict[str, float]
 
 
@@ -101,56 +103,128 @@ def fit_template(
     up: np.ndarray,
     options: HullFitOptions = HullFitOptions(),
 ) -> HullFit:
-    """The template fitted to ``mesh`` (the frame's hull, metres): first from
-    ``options.headings`` upright starts in the template's own pose, then, for the two best
-    headings, with the arms of a human template set otherwise (:data:`ARM_STARTS`: the ICP
-    does not swing an arm from the A-pose to one held in front of the chest); the fit with
-    the smallest residual is kept."""
+    """The template fitted to ``mesh`` (the frame's hull, metres).
+
+    First from ``options.headings`` upright starts in the template's own pose; a human
+    template is then started again from the four best of those with the arms set otherwise,
+    and from the three best fits so far with the legs in a stride (:data:`LIMB_STARTS`: the
+    ICP does not swing a limb from the A-pose to one held in front of the chest). Starts are
+    compared on a model and hull sampled twice as coarsely. Of the fits within 10 % of the
+    smallest residual, one whose knees do not bend forward is kept (a capsule body's surface
+    is the same seen from the front and from the back; its knees are not); each arm is then
+    started again on its own from the arm starts, kept where the residual falls; the result
+    is fitted at the hull's own sampling."""
     template, radii = _scaled(template, radii, mesh, up)
-    tracker = _tracker(template, radii, mesh_resolution(mesh.vertices, mesh.faces))
-    observation = Observation(mesh.vertices, mesh.normals)
+    edge = mesh_resolution(mesh.vertices, mesh.faces)
+    tracker = _tracker(template, radii, _SEARCH_COARSENING * edge)
+    every = _SEARCH_COARSENING**2
+    observation = Observation(mesh.vertices[::every], mesh.normals[::every])
     fits = {}
     for heading in np.arange(options.headings) * 360.0 / options.headings:
         start = _start(tracker.space, mesh, up, float(heading))
-        fits[(float(heading), "template")] = tracker.fit_from(observation, start)
-    best = sorted(fits, key=lambda key: fits[key][1])[:2]
-    for heading, _ in best if set(ARM_JOINTS) <= set(template.names) else ():
-        for arms in ARM_STARTS:
-            start = _with_arms(tracker.space, _start(tracker.space, mesh, up, heading), arms)
-            fits[(heading, arms)] = tracker.fit_from(observation, start)
-    key = min(fits, key=lambda k: fits[k][1])
-    result, rms = fits[key]
-    skeleton = Skeleton(template.names, template.parents, tracker.space.joints(result.pose))
-    by_start = {f"{h:g} {arms}": round(r, 5) for (h, arms), (_, r) in fits.items()}
-    return HullFit(skeleton, rms, key[0], key[1], by_start)
+        fits[f"{heading:g} template"] = tracker.fit_from(observation, start)
+    human = set(LIMB_JOINTS) <= set(template.names)
+    for stage, count in (("arms", 4), ("legs", 3)) if human else ():
+        for key in sorted(fits, key=lambda k: fits[k][1])[:count]:
+            for name, limbs in LIMB_STARTS.items():
+                if name.startswith(stage):
+                    start = _with_limbs(tracker.space, fits[key][0].pose, limbs)
+                    fits[f"{key}, {name}"] = tracker.fit_from(observation, start)
+    key = _plausible_best(tracker.space, fits, up) if human else min(fits, key=lambda k: fits[k][1])
+    for side in "lr" if human else ():
+        for name, limbs in LIMB_STARTS.items():
+            if name.startswith("arms"):
+                one = {f"{side}_arm": _mirrored(limbs["l_arm"], side), "one side": True}
+                tried = tracker.fit_from(
+                    observation, _with_limbs(tracker.space, fits[key][0].pose, one)
+                )
+                if tried[1] < fits[key][1]:
+                    key = f"{key}, {side} {name.removeprefix('arms ')}"
+                    fits[key] = tried
+    final = _tracker(template, radii, edge)
+    result, rms = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
+    skeleton = Skeleton(template.names, template.parents, final.space.joints(result.pose))
+    by_start = {k: round(r, 5) for k, (_, r) in fits.items()}
+    return HullFit(skeleton, rms, float(key.split()[0]), key, by_start)
 
 
-# Arm starts of the human template besides its own A-pose: for each arm, the directions
-# (template frame: facing -Y, left on +X, up +Z) of the upper arm and of the forearm.
-ARM_STARTS = {
-    "down": ((0.17, 0.0, -0.98), (0.17, 0.0, -0.98)),
-    "out": ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
-    "forward": ((0.2, -0.5, -0.84), (-0.2, -0.8, 0.56)),
-    "folded": ((0.3, -0.3, -0.9), (-0.85, -0.5, 0.15)),
+# Starts of the human template besides its own A-pose: per limb, the directions (template
+# frame: facing -Y, left on +X, up +Z) of its two bones; the right limb mirrors the left one
+# unless it is given.
+LIMB_STARTS = {
+    "arms down": {"l_arm": ((0.17, 0.0, -0.98), (0.17, 0.0, -0.98))},
+    "arms out": {"l_arm": ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0))},
+    "arms forward": {"l_arm": ((0.2, -0.5, -0.84), (-0.2, -0.8, 0.56))},
+    "arms folded": {"l_arm": ((0.3, -0.3, -0.9), (-0.85, -0.5, 0.15))},
+    "legs stride left": {
+        "l_leg": ((0.0, -0.5, -0.87), (0.0, 0.0, -1.0)),
+        "r_leg": ((0.0, 0.34, -0.94), (0.0, 0.5, -0.87)),
+    },
+    "legs stride right": {
+        "l_leg": ((0.0, 0.34, -0.94), (0.0, 0.5, -0.87)),
+        "r_leg": ((0.0, -0.5, -0.87), (0.0, 0.0, -1.0)),
+    },
 }
-ARM_JOINTS = ("l_shoulder", "l_elbow", "l_hand", "r_shoulder", "r_elbow", "r_hand")
+_CHAINS = {"arm": ("shoulder", "elbow", "hand"), "leg": ("hip", "knee", "ankle")}
+LIMB_JOINTS = tuple(f"{s}_{j}" for s in "lr" for chain in _CHAINS.values() for j in chain)
+_TIE = 1.1  # fits within this factor of the smallest residual are equally good
+_KNEE_BEND = np.deg2rad(15.0)  # a knee bent more than this is bent one way or the other
 
 
-def _with_arms(space: PoseSpace, pose: Pose, arms: str) -> Pose:
-    """``pose`` with both arms turned to ``ARM_STARTS[arms]`` (world rotations: the body's
-    turn, then each bone from its template direction to the new one)."""
-    names, rest = space.skeleton.names, space.skeleton.positions
-    turn = pose.rotations[0]
+def _with_limbs(space: PoseSpace, pose: Pose, limbs: dict) -> Pose:
+    """``pose`` with the limbs set to the bone directions of ``limbs``, relative to the
+    joint they hang from (world rotations: that joint's, then each bone turned from its
+    template direction to the new one)."""
+    names, parents, rest = space.skeleton.names, space.skeleton.parents, space.skeleton.positions
     rotations = pose.rotations.copy()
-    for side, mirror in (("l", 1.0), ("r", -1.0)):
-        chain = [names.index(f"{side}_{part}") for part in ("shoulder", "elbow", "hand")]
-        for joint, child, direction in zip(chain, chain[1:], ARM_STARTS[arms]):
-            target = np.array(direction) * [mirror, 1.0, 1.0]
-            rotations[joint] = turn @ _aligning(
-                target / np.linalg.norm(target), rest[child] - rest[joint]
-            )
-        rotations[chain[2]] = rotations[chain[1]]
+    for side in "lr":
+        for limb, parts in _CHAINS.items():
+            directions = limbs.get(f"{side}_{limb}")
+            if directions is None and f"r_{limb}" not in limbs and not limbs.get("one side"):
+                directions = _mirrored(limbs.get(f"l_{limb}"), side)
+            if directions is None:
+                continue
+            chain = [names.index(f"{side}_{part}") for part in parts]
+            turn = rotations[parents[chain[0]]]
+            for joint, child, direction in zip(chain, chain[1:], directions):
+                target = np.asarray(direction, dtype=float)
+                bone = rest[child] - rest[joint]
+                rotations[joint] = turn @ _aligning(target / np.linalg.norm(target), bone)
+            rotations[chain[2]] = rotations[chain[1]]
     return Pose(pose.root, rotations)
+
+
+def _mirrored(directions, side: str):
+    """A left limb's bone directions for ``side`` (the right one mirrors x); ``None`` stays."""
+    if directions is None or side == "l":
+        return directions
+    return [np.array(d) * [-1.0, 1.0, 1.0] for d in directions]
+
+
+def _plausible_best(space: PoseSpace, fits: dict, up: np.ndarray) -> str:
+    """Of the fits within ``_TIE`` of the smallest residual, the one with the fewest knees
+    bent forward (then the smallest residual)."""
+    smallest = min(rms for _, rms in fits.values())
+    tied = [k for k, (_, rms) in fits.items() if rms <= _TIE * smallest]
+    return min(tied, key=lambda k: (_knees_forward(space, fits[k][0].pose, up), fits[k][1]))
+
+
+def _knees_forward(space: PoseSpace, pose: Pose, up: np.ndarray) -> int:
+    """How many knees of a human pose bend towards where the hips face."""
+    names, joints = space.skeleton.names, space.joints(pose)
+    at = {name: joints[names.index(name)] for name in LIMB_JOINTS}
+    facing = np.cross(at["l_hip"] - at["r_hip"], up)
+    facing /= max(np.linalg.norm(facing), 1e-12)
+    count = 0
+    for side in "lr":
+        thigh, shin = (
+            at[f"{side}_knee"] - at[f"{side}_hip"],
+            at[f"{side}_ankle"] - at[f"{side}_knee"],
+        )
+        thigh, shin = thigh / np.linalg.norm(thigh), shin / np.linalg.norm(shin)
+        bent = np.arccos(np.clip(thigh @ shin, -1, 1)) > _KNEE_BEND
+        count += int(bent and (shin - (shin @ thigh) * thigh) @ facing > 0)
+    return count
 
 
 def _tracker(template: Skeleton, radii: np.ndarray, edge: float) -> Tracker:

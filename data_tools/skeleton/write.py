@@ -107,7 +107,8 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
 
         detections = detect_views(views.images)
         skeleton, result = keypoint_skeleton(views.cameras, detections)
-        _, radii = human_template(_height(skeleton))
+        template, radii = human_template()
+        radii = radii * _stature(skeleton) / _stature(template)
         errors = np.where(result.inliers, result.errors, np.nan)
         return (
             skeleton,
@@ -115,7 +116,7 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
             {
                 "mirrored_views": [c.name for c, s in zip(views.cameras, result.swapped) if s],
                 "median_reprojection_px": {
-                    c.name: _rounded(np.nanmedian(e)) for c, e in zip(views.cameras, errors)
+                    c.name: _rounded(_median(e)) for c, e in zip(views.cameras, errors)
                 },
             },
         )
@@ -126,27 +127,47 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
         radii = template_radii(template)
     up = up_direction(mesh, views.cameras, options.hull.up)
     fit = fit_template(template, radii, mesh, up, options.hull)
-    scale = _height(fit.skeleton) / max(_height(template), 1e-9)
+    scale = _stature(fit.skeleton) / max(_stature(template), 1e-9)
     return (
         fit.skeleton,
         radii * scale,
         {
             "up": up.round(4).tolist(),
             "heading_deg": fit.heading,
-            "arms": fit.arms,
+            "start": fit.start,
             "rms_m_by_start": fit.rms_by_start,
         },
     )
 
 
-def _height(skeleton: Skeleton) -> float:
-    """The span of the joints along their longest axis, metres."""
-    return float(np.ptp(skeleton.positions, axis=0).max())
+def _stature(skeleton: Skeleton) -> float:
+    """The longest path between two joints along the bones, metres: a size that does not
+    change with the pose (a seated person is as long as a standing one)."""
+    n, lengths = skeleton.n_joints, {}
+    for parent, child in skeleton.bones:
+        length = float(np.linalg.norm(skeleton.positions[child] - skeleton.positions[parent]))
+        lengths[(parent, child)] = lengths[(child, parent)] = length
+    longest = 0.0
+    for source in range(n):
+        distance, todo = {source: 0.0}, [source]
+        while todo:
+            joint = todo.pop()
+            for (a, b), length in lengths.items():
+                if a == joint and b not in distance:
+                    distance[b] = distance[a] + length
+                    todo.append(b)
+        longest = max(longest, max(distance.values()))
+    return longest
 
 
 def _moves(a: Skeleton, b: Skeleton) -> dict[str, float]:
     moved = np.linalg.norm(a.positions - b.positions, axis=1)
     return {name: round(float(m), 4) for name, m in zip(a.names, moved)}
+
+
+def _median(values: np.ndarray) -> float:
+    values = values[np.isfinite(values)]
+    return float(np.median(values)) if values.size else float("nan")
 
 
 def _rounded(value) -> float | None:
