@@ -201,7 +201,16 @@ def _binary_rows(body: bytes, offset: int, count: int, props, order: str) -> tup
                 offset += kinds[0].itemsize
             columns[prop[-1]].append(np.frombuffer(body, kinds[-1], n, offset))
             offset += n * kinds[-1].itemsize
-    return columns, offset
+    return _scalars_joined(columns, props), offset
+
+
+def _scalars_joined(columns: dict, props) -> dict:
+    """Row-by-row ``columns`` with each scalar property's one-value rows joined into an array."""
+    scalar = {p[-1] for p in props if p[0] != "list"}
+    return {
+        k: (np.concatenate(v) if v else np.zeros(0)) if k in scalar else v
+        for k, v in columns.items()
+    }
 
 
 def _read_ascii(tokens: list[str], elements) -> dict:
@@ -216,7 +225,7 @@ def _read_ascii(tokens: list[str], elements) -> dict:
                     values = np.array(tokens[pos : pos + n], dtype=np.float64)
                     columns[prop[-1]].append(_typed(values, [prop[-2], prop[-1]]))
                     pos += n
-            tables[name] = columns
+            tables[name] = _scalars_joined(columns, props)
         else:
             width = len(props)
             block = np.array(tokens[pos : pos + width * count], dtype=np.float64)
@@ -260,6 +269,10 @@ def _to_mesh(tables: dict) -> Mesh:
     vertex = tables.get("vertex")
     if vertex is None or any(axis not in vertex for axis in _POSITION):
         raise ValueError("no vertex positions")
+    # a list property on vertices (texture lists, indices) is no per-vertex scalar: not kept
+    vertex = {k: v for k, v in vertex.items() if isinstance(v, np.ndarray) and v.ndim == 1}
+    if any(axis not in vertex for axis in _POSITION):
+        raise ValueError("vertex positions are lists, not scalars")
     vertices = np.stack([vertex[a] for a in _POSITION], axis=1).astype(np.float64)
     face = tables.get("face", {})
     faces = _triangles(face.get("vertex_indices", face.get("vertex_index", np.zeros((0, 3)))))

@@ -9,6 +9,7 @@ object or raises the project's own error, never anything else.
 from __future__ import annotations
 
 import json
+import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -37,7 +38,7 @@ from tracking.errors import SkeletonError
 from tracking.skeleton import Skeleton
 
 EXAMPLES = settings(
-    max_examples=150,
+    max_examples=int(os.environ.get("MVCAP_HYPOTHESIS_EXAMPLES", "150")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )

@@ -117,3 +117,28 @@ def test_an_int64_property_is_written_exactly_or_refused(tmp_path):
     with pytest.raises(ReconError, match="'id' holds values a PLY int cannot store exactly"):
         write_ply(tmp_path / "big.ply", mesh)
     assert not (tmp_path / "big.ply").exists()
+
+
+@pytest.mark.parametrize("binary", [True, False], ids=["binary", "ascii"])
+def test_a_list_property_on_vertices_is_not_kept_as_an_attribute(tmp_path, binary):
+    """Per-vertex lists (as in the mutated header hypothesis found) are no scalar attribute."""
+    header = "ply\nformat {} 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+    header += "property float z\nproperty int n_views\nproperty list uchar int tags\nend_header\n"
+    rows = [(0.0, 1.0, 2.0, 3, [7, 8]), (4.0, 5.0, 6.0, 4, [9, 10])]
+    if binary:
+        body = b"".join(
+            np.array(r[:3], "<f4").tobytes()
+            + np.array([r[3]], "<i4").tobytes()
+            + bytes([2])
+            + np.array(r[4], "<i4").tobytes()
+            for r in rows
+        )
+        data = header.format("binary_little_endian").encode() + body
+    else:
+        body = "".join(f"{r[0]} {r[1]} {r[2]} {r[3]} 2 {r[4][0]} {r[4][1]}\n" for r in rows)
+        data = (header.format("ascii") + body).encode()
+    (tmp_path / "v.ply").write_bytes(data)
+    mesh = read_ply(tmp_path / "v.ply")
+    np.testing.assert_array_equal(mesh.vertices, [[0, 1, 2], [4, 5, 6]])
+    assert set(mesh.attributes) == {"n_views"}
+    np.testing.assert_array_equal(mesh.attributes["n_views"], [3, 4])
