@@ -20,9 +20,9 @@ import cv2
 import numpy as np
 
 from bench.common import save
+from data_tools.detect.mediapipe_models import mediapipe_available
 from data_tools.ingest.background import align_background, background_from_frames
 from data_tools.ingest.import_opencv import ImportOptions, import_opencv
-from data_tools.detect.mediapipe_models import mediapipe_available
 from data_tools.ingest.masks import clean_mask, foreground_mask
 from data_tools.ingest.segmentation import person_mask
 from data_tools.ingest.video import read_frames, video_info
