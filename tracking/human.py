@@ -17,7 +17,7 @@ from tracking.skeleton import Skeleton
 HEIGHT = 1.75  # metres: the template's height, from the soles to the top of the head
 
 # name: (parent, template position (metres), radius of the bone ending here (metres))
-_TEMPLATE = {
+TEMPLATE = {
     "pelvis": (None, (0.0, 0.0, 1.05), 0.0),
     "chest": ("pelvis", (0.0, 0.0, 1.28), 0.13),
     "neck": ("chest", (0.0, 0.0, 1.55), 0.05),
@@ -35,18 +35,18 @@ _TEMPLATE = {
     "r_knee": ("r_hip", (-0.12, 0.0, 0.47), 0.07),
     "r_ankle": ("r_knee", (-0.12, 0.0, 0.06), 0.055),
 }
-NAMES = tuple(_TEMPLATE)
-PARENTS = {name: parent for name, (parent, _, _) in _TEMPLATE.items()}
+NAMES = tuple(TEMPLATE)
+PARENTS = {name: parent for name, (parent, _, _) in TEMPLATE.items()}
 
 
 def human_template(height: float = HEIGHT) -> tuple[Skeleton, np.ndarray]:
     """The template skeleton scaled to ``height`` (metres, feet on z = 0) and its ``(B,)``
     bone radii (metres), bones in :attr:`Skeleton.bones` order."""
     scale = height / HEIGHT
-    positions = scale * np.array([p for _, p, _ in _TEMPLATE.values()])
+    positions = scale * np.array([p for _, p, _ in TEMPLATE.values()])
     parents = [-1 if p is None else NAMES.index(p) for p in PARENTS.values()]
     skeleton = Skeleton(NAMES, parents, positions)
-    radii = scale * np.array([_TEMPLATE[NAMES[c]][2] for _, c in skeleton.bones])
+    radii = scale * np.array([TEMPLATE[NAMES[c]][2] for _, c in skeleton.bones])
     return skeleton, radii
 
 

@@ -42,13 +42,14 @@ def mediapipe_available() -> bool:
     return True
 
 
-class PoseDetector:
-    """MediaPipe Pose on single images (``static_image_mode``: no tracking between calls)."""
+class _MediaPipePose:
+    """MediaPipe Pose on single images (``static_image_mode``: no tracking between calls), a
+    context manager that releases the graph."""
 
-    def __init__(self, complexity: int = 1):
+    def __init__(self, **options):
         solutions = require_mediapipe()
         self._pose = solutions.pose.Pose(
-            static_image_mode=True, model_complexity=complexity, min_detection_confidence=0.3
+            static_image_mode=True, min_detection_confidence=0.3, **options
         )
 
     def __enter__(self):
@@ -56,6 +57,13 @@ class PoseDetector:
 
     def __exit__(self, *exc):
         self._pose.close()
+
+
+class PoseDetector(_MediaPipePose):
+    """MediaPipe Pose's 33 landmarks."""
+
+    def __init__(self, complexity: int = 1):
+        super().__init__(model_complexity=complexity)
 
     def detect(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Landmarks of the most prominent person in an ``(H, W, 3) uint8`` RGB image:
@@ -70,23 +78,14 @@ class PoseDetector:
         return uv, np.array([m.visibility for m in marks])
 
 
-class PersonSegmenter:
+class PersonSegmenter(_MediaPipePose):
     """MediaPipe Pose's segmentation: the most prominent person's silhouette, a probability
     per pixel. Chosen over MediaPipe's selfie segmentation, which is made for a face near the
     camera: on the Pose2Sim demo's frame 50 it also took parts of the room and the people in
     the background, where the pose model's mask held the subject alone (docs/skeleton.md)."""
 
     def __init__(self):
-        solutions = require_mediapipe()
-        self._pose = solutions.pose.Pose(
-            static_image_mode=True, enable_segmentation=True, min_detection_confidence=0.3
-        )
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self._pose.close()
+        super().__init__(enable_segmentation=True)
 
     def probability(self, image: np.ndarray) -> np.ndarray:
         """``(H, W) float32`` in [0, 1] for an ``(H, W, 3) uint8`` RGB image (all 0 where

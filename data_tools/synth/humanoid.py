@@ -30,6 +30,7 @@ from data_tools.synth.legs import plant_leg
 from data_tools.synth.measure import part_gap
 from data_tools.synth.scene import SynthScene
 from data_tools.synth.texture import random_texture
+from tracking.human import TEMPLATE
 from tracking.kinematics import world_rotations
 from tracking.skeleton import Skeleton
 
@@ -38,24 +39,12 @@ CONTACT_GAP = 0.005  # metres, between the capsules meant to touch
 FRONT = np.array([0.0, -1.0, 0.0])
 _A_POSE_DEG = 40.0  # arms down and out, from the vertical
 
-# name: (parent, reference position in metres, radius of the bone that ends here)
+# mvcap's human template (tracking/human.py): its bone radii, and its joints except the elbows
+# and hands, which hang from the shoulders in the A-pose (_arm_joint)
+_HUNG = ("l_elbow", "l_hand", "r_elbow", "r_hand")
 _JOINTS = {
-    "pelvis": (None, (0.0, 0.0, 1.05), None),
-    "chest": ("pelvis", (0.0, 0.0, 1.28), 0.13),
-    "neck": ("chest", (0.0, 0.0, 1.55), 0.05),
-    "head": ("neck", (0.0, 0.0, 1.65), 0.10),
-    "l_shoulder": ("chest", (0.19, 0.0, 1.42), 0.05),
-    "l_elbow": ("l_shoulder", None, 0.045),
-    "l_hand": ("l_elbow", None, 0.04),
-    "r_shoulder": ("chest", (-0.19, 0.0, 1.42), 0.05),
-    "r_elbow": ("r_shoulder", None, 0.045),
-    "r_hand": ("r_elbow", None, 0.04),
-    "l_hip": ("pelvis", (0.12, 0.0, 0.88), 0.08),
-    "l_knee": ("l_hip", (0.12, 0.0, 0.47), 0.07),
-    "l_ankle": ("l_knee", (0.12, 0.0, 0.06), 0.055),
-    "r_hip": ("pelvis", (-0.12, 0.0, 0.88), 0.08),
-    "r_knee": ("r_hip", (-0.12, 0.0, 0.47), 0.07),
-    "r_ankle": ("r_knee", (-0.12, 0.0, 0.06), 0.055),
+    name: (parent, None if name in _HUNG else position, radius)
+    for name, (parent, position, radius) in TEMPLATE.items()
 }
 _ARM = (0.30, 0.34)  # upper arm, forearm to the hand's centre (metres)
 
