@@ -16,8 +16,9 @@ def add_recon_flags(p) -> None:
     defaults = HullOptions()
     p.add_argument(
         "--voxel",
-        help="voxel size in metres, or auto: 3 pixels of the median camera footprint "
-        f"at the subject (default {defaults.voxel}; about 1 cm on paper-cg)",
+        help="voxel size in the calibration's unit (metres for mvcap's captures), or auto: 3 "
+        "pixels of the median camera footprint at the subject, at least a 256th of its "
+        f"longest side (default {defaults.voxel}; about 1 cm on paper-cg)",
     )
     p.add_argument("--no-refine", action="store_true", default=None, help="keep the visual hull")
     p.add_argument(
