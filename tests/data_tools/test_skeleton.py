@@ -24,12 +24,20 @@ NO_POSE = pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {
 
 
 @pytest.fixture(scope="module")
-def human():
-    scene = make_humanoid(n_cameras=2, resolution=(32, 24))
-    pose = scene.poses[0]
-    skeleton = scene.body.skeleton
+def scene():
+    return make_humanoid(n_cameras=2, resolution=(32, 24))
+
+
+def frame(scene, t: int) -> tuple[Skeleton, Mesh]:
+    """The humanoid's true joints and its surface at frame ``t``."""
+    pose, skeleton = scene.poses[t], scene.body.skeleton
     truth = Skeleton(skeleton.names, skeleton.parents, scene.body.joints(pose))
     return truth, scene.body.surface_mesh(pose, EDGE)
+
+
+@pytest.fixture(scope="module")
+def human(scene):
+    return frame(scene, 0)
 
 
 def turned(mesh: Mesh, truth: Skeleton, degrees: float, shift) -> tuple[Mesh, Skeleton]:
@@ -41,8 +49,11 @@ def turned(mesh: Mesh, truth: Skeleton, degrees: float, shift) -> tuple[Mesh, Sk
     return moved, Skeleton(truth.names, truth.parents, joints)
 
 
-def test_the_hull_fit_finds_a_turned_and_moved_human(human):
-    truth, mesh = human
+def test_the_hull_fit_finds_a_turned_and_moved_human(scene):
+    """Frame 6: arms held forward, knees bent 22 degrees, so its front differs from its back
+    (the A-pose of frame 0 is the same capsule surface turned by 180 degrees with left and
+    right exchanged, which no fit to the surface alone can tell apart; docs/skeleton.md)."""
+    truth, mesh = frame(scene, 6)
     mesh, truth = turned(mesh, truth, 110.0, [0.7, -0.4, 0.0])
     template, radii = human_template(1.6)  # the wrong height: scaled to the hull's
     fit = fit_template(template, radii, mesh, np.array([0.0, 0.0, 1.0]))
