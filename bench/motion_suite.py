@@ -58,7 +58,7 @@ def prepared(clip: str, start: int, frames: int, mode: str) -> Path:
     setting = MODES[mode]
     folder = RESULTS / "motion_suite" / mode / f"{clip}-{start}"
     capture = folder / "capture"
-    if not (capture / "ground_truth" / "joints.json").is_file():
+    if not _holds(capture, frames):
         argv = ["synth", "bvh", str(CLIPS / f"{clip}.bvh"), str(capture), "--force", "--quiet"]
         argv += ["--start", str(start), "--stop", str(start + STEP * frames), "--step", str(STEP)]
         argv += ["--cameras", str(setting["cameras"]), "--resolution", setting["resolution"]]
@@ -66,6 +66,13 @@ def prepared(clip: str, start: int, frames: int, mode: str) -> Path:
     options = ReconOptions(hull=HullOptions(voxel=setting["voxel"]))
     reconstruct_capture(capture, folder / "out", None, options, Execution(workers=1))
     return folder
+
+
+def _holds(capture: Path, frames: int) -> bool:
+    """Whether ``capture`` is a finished synth of ``frames`` frames (a cached window made with
+    another ``--frames`` is made again)."""
+    truth = capture / "ground_truth" / "joints.json"
+    return truth.is_file() and len(read_track(truth).frames) == frames
 
 
 def tracked(folder: Path, options: TrackOptions) -> dict:
