@@ -81,15 +81,18 @@ def band_costs(
     cameras: Sequence[Camera],
     images: Sequence[np.ndarray],
     options: CostOptions = CostOptions(),
+    views: Sequence[View] | None = None,
 ) -> BandCosts:
-    """Score the voxels of ``band`` inside ``hull`` with one ``(H, W[, 3])`` image per camera."""
+    """Score the voxels of ``band`` inside ``hull`` with one ``(H, W[, 3])`` image per camera;
+    ``views``: the same images already prepared for ``options.zncc``
+    (:func:`recon.photo_consistency.prepare_views`), reused instead of preparing them again."""
     if len(cameras) != len(images):
         raise ReconError(f"refinement: {len(cameras)} cameras but {len(images)} images")
     occluder = Occluder.from_mesh(hull.mesh)
     visible = point_visibility(
         band.surface_points, band.normals, cameras, occluder, options.visibility
     )
-    views = prepare_views(cameras, images, options.zncc)
+    views = views if views is not None else prepare_views(cameras, images, options.zncc)
     zncc = views_zncc(band.points, band.normals, visible, views, options.zncc)
     return BandCosts(
         zncc=zncc,

@@ -123,6 +123,11 @@ class Camera:
             ``depth``: ``(N,) float64`` camera Z, metres.
         """
         pc = self.to_camera(points)
+        return self.project_camera(pc), pc[:, 2]
+
+    def project_camera(self, pc: np.ndarray) -> np.ndarray:
+        """``(N, 2) float64`` pixels of camera-frame points ``pc`` ``(N, 3)`` (metres), NaN
+        where :meth:`project` gives NaN."""
         depth = pc[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = pc[:, :2] / depth[:, None]
@@ -130,7 +135,7 @@ class Camera:
         valid = (depth > 1e-9) & (np.einsum("ij,ij->i", xy, xy) <= self._max_radius2)
         uv = np.einsum("ij,kj->ik", xy_d, self.K[:2, :2]) + self.K[:2, 2]
         uv[~valid] = np.nan
-        return uv, depth
+        return uv
 
     def in_image(self, uv: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """``(N,) bool``: pixels inside the image, at least ``margin`` px from its border."""

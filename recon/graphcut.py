@@ -37,7 +37,7 @@ the hull's.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -50,6 +50,7 @@ from recon.band_cost import BandCosts, CostOptions, band_costs
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
+from recon.photo_consistency import View
 from recon.visual_hull import Hull
 from recon.volume import Volume
 
@@ -113,13 +114,16 @@ def refine(
     cameras: Sequence[Camera],
     images: Sequence[np.ndarray],
     options: RefineOptions = RefineOptions(),
+    views: Sequence[View] | None = None,
 ) -> Refinement:
-    """Carve the photo-inconsistent parts of ``hull`` (one ``(H, W[, 3])`` image per camera).
+    """Carve the photo-inconsistent parts of ``hull`` (one ``(H, W[, 3])`` image per camera;
+    ``views``: the images already prepared for ``options.cost.zncc``, see
+    :func:`recon.band_cost.band_costs`).
 
     Raises :class:`ReconError` when the images do not match the cameras.
     """
     band = inner_band(hull.volume, options.band)
-    costs = band_costs(hull, band, cameras, images, options.cost)
+    costs = band_costs(hull, band, cameras, images, options.cost, views)
     balloon = ballooning(hull.mesh, band, options.balloon, options.thin_parts)
     carved = cut_band(band, costs.cost, balloon, costs.surface_cost)
     volume = Volume(band.grid, refined_field(hull.volume, band, carved, options.smoothing))
@@ -169,37 +173,45 @@ def cut_band(
     if len(band) == 0:
         return np.zeros(0, dtype=bool)
     surface_cost = cost if surface_cost is None else surface_cost
-    graph = maxflow.Graph[float]()
-    nodes = graph.add_nodes(len(band))
     source = np.full(len(band), balloon * band.grid.voxel**3)
     sink = np.zeros(len(band))
-    node_of = np.full(band.grid.shape, -1, dtype=np.int64)
-    node_of[tuple(band.index.T)] = nodes
+    firsts, seconds, capacities = [], [], []
+    neighbours = _neighbour_lookup(band)
     for offset, weight in zip(*crofton_weights(band.grid.voxel)):
         for sign in (1, -1):
-            neighbour, inside = _neighbours(band, node_of, sign * offset)
+            neighbour, inside = neighbours(sign * offset)
             if sign == 1:
                 pair = np.flatnonzero(neighbour >= 0)
-                capacity = weight * 0.5 * (cost[pair] + cost[neighbour[pair]])
-                graph.add_edges(pair, neighbour[pair], capacity, capacity)
+                firsts.append(pair)
+                seconds.append(neighbour[pair])
+                capacities.append(weight * 0.5 * (cost[pair] + cost[neighbour[pair]]))
             sink += np.where(~inside, weight * surface_cost, 0.0)
             source += np.where(inside & (neighbour < 0), weight * cost, 0.0)
+    graph = maxflow.Graph[float](len(band), sum(len(p) for p in firsts))
+    nodes = graph.add_nodes(len(band))
+    capacity = np.concatenate(capacities)
+    graph.add_edges(np.concatenate(firsts), np.concatenate(seconds), capacity, capacity)
     graph.add_grid_tedges(nodes, source, sink)
     graph.maxflow()
     carved = graph.get_grid_segments(nodes)
     return carved | _cut_off(band, carved)
 
 
-def _neighbours(band: Band, node_of: np.ndarray, offset: np.ndarray):
-    """For each band voxel, its neighbour at ``offset``: ``(node or -1, inside the hull)``."""
-    other = band.index + offset
-    on_grid = np.all((other >= 0) & (other < band.grid.shape), axis=1)
-    neighbour = np.full(len(band), -1, dtype=np.int64)
-    inside = np.zeros(len(band), dtype=bool)
-    where = tuple(other[on_grid].T)
-    neighbour[on_grid] = node_of[where]
-    inside[on_grid] = band.inside[where]
-    return neighbour, inside
+def _neighbour_lookup(band: Band) -> Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """``at(offset)``: for each band voxel, its neighbour at ``offset`` ``(3,) int``, as
+    ``(band index or -1, inside the hull)`` ``(N,)`` arrays; off the grid is neither."""
+    shape = tuple(np.add(band.grid.shape, 2))
+    node_of = np.full(shape, -1, dtype=np.int64)
+    node_of[tuple((band.index + 1).T)] = np.arange(len(band))
+    node_of, inside = node_of.ravel(), np.pad(band.inside, 1).ravel()
+    flat = np.ravel_multi_index(tuple((band.index + 1).T), shape)
+    strides = np.array([shape[1] * shape[2], shape[2], 1])
+
+    def at(offset: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        where = flat + int(np.dot(offset, strides))
+        return node_of[where], inside[where]
+
+    return at
 
 
 def _cut_off(band: Band, carved: np.ndarray) -> np.ndarray:

@@ -3,9 +3,12 @@
 For each point, a square grid of ``patch_size`` x ``patch_size`` samples on its tangent plane,
 spaced by the pixel footprint of the finest camera that sees it, is projected into every camera
 that sees the point (lens distortion included: the original images are sampled at the distorted
-projections) and sampled bilinearly. The patches are made zero-mean and unit-norm, so the dot
-product of two of them is their ZNCC; a point's ZNCC is the weighted mean over the pairs of
-cameras that see it, and -1 where fewer than two cameras see it.
+projections; the projection is linearised across the patch, :func:`patch_pixels`) and sampled
+bilinearly. The patches are made zero-mean and unit-norm, so the dot product of two of them is
+their ZNCC; a point's ZNCC is the weighted mean over the pairs of cameras that see it, and -1
+where fewer than two cameras see it. The work is sparse: patches only for the cameras that see a
+point (:class:`Sightlines`), products only for the camera pairs that count (:func:`camera_pairs`,
+:func:`pair_weights`), a few of the C^2 of each point.
 
 Where the paper averages all pairs equally, we weight them (``ZnccOptions``, measured in
 docs/reconstruction.md): pairs of cameras more than 45 degrees apart are left out where closer pairs
@@ -38,7 +41,8 @@ from recon.mesh import Mesh
 from recon.visibility import VisibilityOptions, visibility
 
 _MAX_CHUNK = 32767  # cv2.remap maps have fewer rows than SHRT_MAX
-_PAIR_ENTRIES = 1 << 21  # (point, camera, camera) entries per chunk: 16 MiB per float64 array
+_SEEN_ENTRIES = 1 << 17  # (point, camera) entries per chunk: 25 MiB of 7x7 float32 patches
+_PAIR_SLICE = 1 << 16  # camera pairs per dot-product batch
 _QUANTISATION_SIGMA = 1 / (255 * np.sqrt(12))  # noise of 8-bit rounding, in [0, 1] units
 _LAPLACIAN = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
 
@@ -79,6 +83,11 @@ class ZnccOptions:
                 f"{_MAX_CHUNK}, got {self.patch_size}, {self.spacing_px}, {self.chunk}"
             )
 
+    @property
+    def view_key(self) -> tuple:
+        """What :func:`prepare_views` depends on: options with the same key share views."""
+        return (self.colour, self.noise_sigma)
+
 
 @dataclass(frozen=True, eq=False)
 class View:
@@ -111,14 +120,17 @@ def mesh_photo_consistency(
     images: Sequence[np.ndarray],
     visibility_options: VisibilityOptions | None = None,
     options: ZnccOptions = ZnccOptions(),
+    views: Sequence[View] | None = None,
 ) -> PhotoConsistency:
     """Visibility (occluded by ``mesh`` itself) and ZNCC of every vertex of ``mesh``.
 
-    ``mesh`` needs vertex normals; ``images`` are the cameras' ``(H, W[, 3])`` images;
+    ``mesh`` needs vertex normals; ``images`` are the cameras' ``(H, W[, 3])`` images, or
+    ``views`` the same already prepared for ``options`` (:func:`prepare_views`);
     ``visibility_options`` defaults to ``VisibilityOptions()``.
     """
     vis = visibility(mesh, cameras, visibility_options or VisibilityOptions())
-    zncc = vertex_zncc(mesh.vertices, mesh.normals, vis, cameras, images, options)
+    views = views if views is not None else prepare_views(cameras, images, options)
+    zncc = views_zncc(mesh.vertices, mesh.normals, vis, views, options)
     return PhotoConsistency(zncc, vis.sum(axis=1).astype(np.int32), vis)
 
 
@@ -164,8 +176,8 @@ def views_zncc(
         )
     zncc = np.full(len(points), -1.0)
     seen = np.flatnonzero(visibility.sum(axis=1) >= 2)
-    # The pair matrices are (chunk, C, C): fewer points per chunk for large rigs.
-    chunk = max(1, min(options.chunk, _PAIR_ENTRIES // len(views) ** 2))
+    # Fewer points per chunk for large rigs: the patches are (seen pairs, samples).
+    chunk = max(1, min(options.chunk, _SEEN_ENTRIES // len(views)))
     for start in range(0, len(seen), chunk):
         index = seen[start : start + chunk]
         zncc[index] = _chunk_zncc(points[index], normals[index], visibility[index], views, options)
@@ -173,18 +185,90 @@ def views_zncc(
 
 
 def _chunk_zncc(points, normals, visibility, views, options) -> np.ndarray:
+    """Weighted mean ZNCC ``(n,)`` of points that two cameras or more see."""
     cameras = [view.camera for view in views]
-    spacing = patch_spacing(points, visibility, cameras, options.spacing_px)
-    grid = patch_points(points, normals, spacing, options.patch_size)
-    depth = grid.shape[1] * views[0].image.shape[2]
-    patches = np.zeros((len(points), len(views), depth), dtype=np.float32)
-    for c, view in enumerate(views):
-        rows = np.flatnonzero(visibility[:, c])
-        if rows.size:
-            patches[rows, c] = normalised_patches(view, grid[rows])
-    weights = pair_weights(points, normals, visibility, cameras, options)
-    mean = np.einsum("ncm,ncm->n", weights, pairwise_zncc(patches)) / weights.sum(axis=(1, 2))
-    return np.clip(mean, -1.0, 1.0)
+    sight = Sightlines.of(points, visibility, cameras)
+    spacing = options.spacing_px * np.minimum.reduceat(sight.footprint, sight.starts)
+    frames = tangent_frames(normals) * spacing[:, None, None]
+    first, second = camera_pairs(sight.point)
+    weights = pair_weights(normals, sight, first, second, options)
+    counted = weights > 0
+    first, second, weights = first[counted], second[counted], weights[counted]
+    # Only the entries of pairs that count are sampled (about 90% of them on paper-cg).
+    depth = options.patch_size**2 * views[0].image.shape[2]
+    patches = np.zeros((len(sight.point), depth), dtype=np.float32)
+    for c, rows in sight.by_camera(np.union1d(first, second)):
+        index = sight.point[rows]
+        uv = patch_pixels(cameras[c], points[index], frames[index], options.patch_size)
+        patches[rows] = normalised_patches(views[c], uv)
+    zncc = np.concatenate(
+        [
+            np.einsum("ij,ij->i", patches[first[s]], patches[second[s]])
+            for s in _slices(len(first), _PAIR_SLICE)
+        ]
+    )
+    point = sight.point[first]
+    total = np.bincount(point, weights * zncc, len(points))
+    return np.clip(total / np.bincount(point, weights, len(points)), -1.0, 1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Sightlines:
+    """The (point, camera) pairs of a visibility matrix where the camera sees the point,
+    ordered by point, with what the patches and the pair weights need.
+
+    Attributes:
+        point, camera: ``(M,) int64`` indices; ``starts``: ``(n,)`` the first entry of each
+            point (every point has one or more).
+        towards: ``(M, 3) float64`` unit vectors from the point to the camera centre.
+        footprint: ``(M,) float64`` metres: one pixel of the camera at the point's depth.
+    """
+
+    point: np.ndarray
+    camera: np.ndarray
+    starts: np.ndarray
+    towards: np.ndarray
+    footprint: np.ndarray
+
+    @classmethod
+    def of(cls, points: np.ndarray, visibility: np.ndarray, cameras: Sequence[Camera]):
+        point, camera = np.nonzero(visibility)
+        centres = np.stack([cam.centre for cam in cameras])
+        towards = centres[camera] - points[point]
+        towards /= np.linalg.norm(towards, axis=1, keepdims=True)
+        axes = np.stack([cam.R[2] for cam in cameras])
+        depth = np.einsum("ij,ij->i", points[point], axes[camera])
+        depth += np.array([cam.t[2] for cam in cameras])[camera]
+        focal = np.array([np.sqrt(cam.K[0, 0] * cam.K[1, 1]) for cam in cameras])
+        starts = np.flatnonzero(np.diff(point, prepend=-1))
+        return cls(point, camera, starts, towards, depth / focal[camera])
+
+    def by_camera(self, entries: np.ndarray):
+        """``(camera, entries of it)`` for each camera among ``entries`` ``(m,) int64``."""
+        cameras = self.camera[entries]
+        order = np.argsort(cameras, kind="stable")
+        bounds = np.cumsum(np.bincount(cameras))
+        for c, (lo, hi) in enumerate(zip(np.r_[0, bounds[:-1]], bounds)):
+            if hi > lo:
+                yield c, entries[order[lo:hi]]
+
+
+def _slices(n: int, size: int):
+    return [slice(lo, lo + size) for lo in range(0, n, size)]
+
+
+def camera_pairs(point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair of entries of the same point in ``point`` ``(M,)`` (sorted): ``(P,) int64``
+    indices ``first < second``."""
+    counts = np.diff(np.r_[np.flatnonzero(np.diff(point, prepend=-1)), len(point)])
+    firsts, seconds = [], []
+    for k in range(1, int(counts.max(initial=1))):
+        i = np.flatnonzero(point[k:] == point[:-k])
+        firsts.append(i)
+        seconds.append(i + k)
+    if not firsts:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(firsts), np.concatenate(seconds)
 
 
 def prepare_views(
@@ -225,23 +309,6 @@ def estimate_noise(grey: np.ndarray) -> float:
     return max(sigma, _QUANTISATION_SIGMA)
 
 
-def patch_spacing(
-    points: np.ndarray, visibility: np.ndarray, cameras: Sequence[Camera], spacing_px: float
-) -> np.ndarray:
-    """``(N,) float64`` metres: ``spacing_px`` pixels of the finest camera that sees each point.
-
-    The footprint of a pixel at depth ``z`` is ``z / f``; taking the smallest over the visible
-    cameras keeps every camera's patch at or above one sample per pixel, so none is aliased.
-    Points that no camera sees get NaN.
-    """
-    footprint = np.stack(
-        [cam.to_camera(points)[:, 2] / np.sqrt(cam.K[0, 0] * cam.K[1, 1]) for cam in cameras],
-        axis=1,
-    )
-    footprint = np.where(visibility, footprint, np.inf).min(axis=1)
-    return np.where(np.isfinite(footprint), spacing_px * footprint, np.nan)
-
-
 def tangent_frames(normals: np.ndarray) -> np.ndarray:
     """``(N, 2, 3) float64`` two unit vectors orthogonal to each other and to each normal."""
     normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
@@ -252,97 +319,89 @@ def tangent_frames(normals: np.ndarray) -> np.ndarray:
     return np.stack([first, np.cross(normals, first)], axis=1)
 
 
-def patch_points(
-    points: np.ndarray, normals: np.ndarray, spacing: np.ndarray, size: int
-) -> np.ndarray:
-    """``(N, size * size, 3) float64``: a square grid centred on each point in its tangent plane.
+def patch_pixels(cam: Camera, points: np.ndarray, frames: np.ndarray, size: int) -> np.ndarray:
+    """``(2, M, size * size) float32``: the ``u`` and ``v`` pixel coordinates of a square grid
+    centred on each point in the plane of its two frame vectors.
+
+    The projection is linearised about each centre: the grid's pixels are those of the centre
+    plus the secants of the exact projection (lens included) across the patch along its two
+    axes. With one pixel per sample the perspective's second-order term at the corners of a
+    7x7 patch is about ``9 / f`` px (``f`` the focal length in pixels): 0.007 px at 1415 px,
+    against the 1/32 px to which ``cv2.remap`` resolves a position. Five projections per
+    patch instead of 49.
 
     Args:
-        points: ``(N, 3)`` centres, metres.
-        normals: ``(N, 3)`` normals of the planes.
-        spacing: ``(N,)`` distance between neighbouring samples, metres.
+        points: ``(M, 3)`` centres, metres (world).
+        frames: ``(M, 2, 3)`` the grid's two steps per point, metres (world).
         size: samples per side.
+
+    Samples of a patch whose ends do not project (behind the camera) get ``-1``: the nearest
+    border pixel.
     """
-    offsets = np.arange(size) - (size - 1) / 2
+    half = (size - 1) / 2
+    ends = (
+        points[:, None, None, :]
+        + half * np.array([-1.0, 1.0])[None, None, :, None] * frames[:, :, None, :]
+    )
+    uv, _ = cam.project(np.concatenate([points, ends.reshape(-1, 3)]))
+    centre = uv[: len(points)]
+    ends_uv = uv[len(points) :].reshape(len(points), 2, 2, 2)
+    steps = (ends_uv[:, :, 1] - ends_uv[:, :, 0]) / (2 * half)  # (M, axis, uv)
+    coefficients = np.concatenate([centre[:, None, :], steps], axis=1)  # (M, 3, uv)
+    coefficients[~np.isfinite(coefficients).all(axis=(1, 2))] = [[-1.0, -1.0], [0, 0], [0, 0]]
+    offsets = np.arange(size) - half
     a, b = (g.ravel() for g in np.meshgrid(offsets, offsets, indexing="ij"))
-    frames = tangent_frames(normals) * np.asarray(spacing)[:, None, None]
-    return (
-        points[:, None, :]
-        + a[None, :, None] * frames[:, None, 0]
-        + b[None, :, None] * frames[:, None, 1]
-    )
+    basis = np.stack([np.ones_like(a), a, b]).astype(np.float32)  # (3, P)
+    planes = np.ascontiguousarray(coefficients.transpose(2, 0, 1), dtype=np.float32)
+    # einsum, not @: OpenBLAS threads make this thin product 10x slower on a busy machine.
+    return np.einsum("cmk,kp->cmp", planes, basis)
 
 
-def sample_view(view: View, points: np.ndarray) -> np.ndarray:
-    """``(M, P, K) float32``: ``view``'s image sampled bilinearly at the projections of ``points``.
-
-    Args:
-        points: ``(M, P, 3)`` world points, metres, ``M`` at most 32767. Points that do not
-            project (behind the camera) take the nearest border pixel, as do those outside.
-    """
-    m, p, _ = points.shape
-    uv, _ = view.camera.project(points.reshape(-1, 3))
-    uv = np.nan_to_num(uv, nan=-1.0).astype(np.float32).reshape(m, p, 2)
-    samples = cv2.remap(
-        view.image,
-        uv[..., 0],
-        uv[..., 1],
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
-    return samples.reshape(m, p, -1)
+def sample_view(view: View, uv: np.ndarray) -> np.ndarray:
+    """``(M, P, K) float32``: ``view``'s image sampled bilinearly at pixels ``uv``
+    ``(2, M, P)`` float32 (:func:`patch_pixels`), ``M`` at most 32767; outside the image, the
+    nearest border pixel."""
+    samples = cv2.remap(view.image, uv[0], uv[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return samples.reshape(uv.shape[1], uv.shape[2], -1)
 
 
-def normalised_patches(view: View, points: np.ndarray) -> np.ndarray:
-    """``(M, P * K) float64`` zero-mean (per channel), noise-regularised unit patches.
+def normalised_patches(view: View, uv: np.ndarray) -> np.ndarray:
+    """``(M, P * K) float32`` zero-mean (per channel), noise-regularised unit patches.
 
-    The dot product of two such patches (:func:`pairwise_zncc`) is their ZNCC, shrunk towards 0
-    where a patch has little more texture than noise.
+    The dot product of two such patches is their ZNCC, shrunk towards 0 where a patch has
+    little more texture than noise.
 
     Args:
-        points: ``(M, P, 3)`` patch samples (:func:`patch_points`), metres.
+        uv: ``(2, M, P)`` float32 pixels of the patch samples (:func:`patch_pixels`).
     """
-    samples = sample_view(view, points).astype(np.float64)
+    samples = sample_view(view, uv)
     centred = (samples - samples.mean(axis=1, keepdims=True)).reshape(len(samples), -1)
-    norm2 = np.einsum("ij,ij->i", centred, centred) + centred.shape[1] * view.noise**2
+    norm2 = np.einsum("ij,ij->i", centred, centred) + np.float32(centred.shape[1] * view.noise**2)
     return centred / np.sqrt(norm2)[:, None]
 
 
-def pairwise_zncc(patches: np.ndarray) -> np.ndarray:
-    """``(N, C, C) float64``: ZNCC between every pair of cameras' patches of each point.
-
-    Args:
-        patches: ``(N, C, D)`` :func:`normalised_patches` of ``N`` points in ``C`` cameras
-            (zeros where a camera does not see the point).
-    """
-    return np.matmul(patches, patches.transpose(0, 2, 1), dtype=np.float64)
-
-
 def pair_weights(
-    points: np.ndarray,
     normals: np.ndarray,
-    visibility: np.ndarray,
-    cameras: Sequence[Camera],
+    sight: Sightlines,
+    first: np.ndarray,
+    second: np.ndarray,
     options: ZnccOptions = ZnccOptions(),
 ) -> np.ndarray:
-    """``(N, C, C) float64`` weight of each camera pair in a point's mean ZNCC; 0 on the diagonal.
+    """``(P,) float64`` weight of each camera pair (entries ``first``, ``second`` of
+    ``sight``, :func:`camera_pairs`) in its point's mean ZNCC.
 
-    A pair counts when both cameras see the point and their viewing directions there are at
-    most ``options.max_pair_angle_deg`` apart (all seeing pairs where no pair is that close),
-    with the weight ``(cos a cos b) ** options.foreshortening_power``, ``a`` and ``b`` the
-    angles between the normal and the directions to the two cameras.
+    A pair counts when its viewing directions at the point are at most
+    ``options.max_pair_angle_deg`` apart (all pairs of a point that has no such pair), with the
+    weight ``(cos a cos b) ** options.foreshortening_power``, ``a`` and ``b`` the angles
+    between the normal ``(n, 3)`` and the directions to the two cameras.
     """
-    towards = np.stack([cam.centre - points for cam in cameras], axis=1)
-    towards /= np.linalg.norm(towards, axis=2, keepdims=True)
     # A floor, so that cameras seeing a point edge-on (as a caller's visibility may) still count.
-    cosine = np.clip(np.einsum("nk,nck->nc", normals, towards), 1e-3, 1.0)
-    single = np.where(visibility, cosine**options.foreshortening_power, 0.0)
-    weights = single[:, :, None] * single[:, None, :]
-    diagonal = np.arange(len(cameras))
-    weights[:, diagonal, diagonal] = 0.0
-    close = np.matmul(towards, towards.transpose(0, 2, 1)) >= np.cos(
+    cosine = np.clip(np.einsum("ij,ij->i", normals[sight.point], sight.towards), 1e-3, 1.0)
+    single = cosine**options.foreshortening_power
+    weights = single[first] * single[second]
+    close = np.einsum("ij,ij->i", sight.towards[first], sight.towards[second]) >= np.cos(
         np.deg2rad(options.max_pair_angle_deg)
     )
-    close_weights = weights * close
-    has_close = close_weights.sum(axis=(1, 2)) > 0
-    return np.where(has_close[:, None, None], close_weights, weights)
+    point = sight.point[first]
+    has_close = np.bincount(point, close, len(normals)) > 0
+    return np.where(has_close[point] & ~close, 0.0, weights)

@@ -20,7 +20,7 @@ from data_tools.reconstruction.options import ReconOptions
 from recon.errors import ReconError
 from recon.graphcut import refine
 from recon.mesh import Mesh
-from recon.photo_consistency import mesh_photo_consistency
+from recon.photo_consistency import mesh_photo_consistency, prepare_views
 from recon.visual_hull import visual_hull
 
 
@@ -71,12 +71,17 @@ def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> Re
         images = [capture.image(cam.name, frame) for cam in cameras]
     with _timed(seconds, "hull"):
         hull = visual_hull(cameras, masks, options.hull)
-    mesh = hull.mesh
+    mesh, views = hull.mesh, None
     if options.refine:
         with _timed(seconds, "refine"):
-            mesh = refine(hull, cameras, images, options.refinement).mesh
+            # Prepared once for both ZNCC stages, unless their options prepare them differently.
+            views = prepare_views(cameras, images, options.zncc)
+            shared = options.refinement.cost.zncc.view_key == options.zncc.view_key
+            mesh = refine(hull, cameras, images, options.refinement, views if shared else None).mesh
     with _timed(seconds, "photo_consistency"):
-        result = mesh_photo_consistency(mesh, cameras, images, options.visibility, options.zncc)
+        result = mesh_photo_consistency(
+            mesh, cameras, images, options.visibility, options.zncc, views
+        )
     mesh.attributes["zncc"] = result.zncc.astype(np.float32)
     mesh.attributes["n_views"] = result.n_views.astype(np.int32)
     visibility = np.zeros((mesh.n_vertices, len(all_masks)), dtype=bool)

@@ -10,11 +10,14 @@ from data_tools.synth.cameras import look_at
 from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.photo_consistency import (
+    Sightlines,
     ZnccOptions,
+    camera_pairs,
     estimate_noise,
     mesh_photo_consistency,
     pair_weights,
-    patch_points,
+    patch_pixels,
+    tangent_frames,
     vertex_zncc,
 )
 
@@ -177,16 +180,26 @@ def test_noise_estimate_recovers_sensor_noise():
     assert estimate_noise(noisy.astype(np.float32)) == pytest.approx(0.02, rel=0.1)
 
 
-def test_patch_is_a_square_grid_on_the_tangent_plane():
-    normals = np.array([[0, 0, 1.0], [1, 1, 1] / np.sqrt(3)])
-    points = np.array([[0, 0, 0.0], [1, 2, 3.0]])
-    grid = patch_points(points, normals, np.array([0.01, 0.02]), 5)
-    assert grid.shape == (2, 25, 3)
-    offsets = grid - points[:, None]
-    np.testing.assert_allclose(np.einsum("npk,nk->np", offsets, normals), 0, atol=1e-15)
-    np.testing.assert_allclose(grid.mean(axis=1), points, atol=1e-15)
-    step = np.linalg.norm(offsets[:, 1] - offsets[:, 0], axis=1)
-    np.testing.assert_allclose(step, [0.01, 0.02])
+@pytest.mark.parametrize("distortion", [None, [-0.3, 0.1, 0.001, -0.002, 0.0]])
+def test_patch_pixels_are_the_projected_tangent_plane_grid(distortion):
+    cam = _cameras(distortion)[0]
+    rng = np.random.default_rng(0)
+    points = rng.uniform(-0.3, 0.3, (200, 3))
+    normals = rng.normal(size=(200, 3))
+    footprint = cam.to_camera(points)[:, 2] / FOCAL  # one pixel, as views_zncc spaces them
+    frames = tangent_frames(normals) * footprint[:, None, None]
+    np.testing.assert_allclose(np.einsum("nkj,nj->nk", frames, normals), 0, atol=1e-15)
+    uv = patch_pixels(cam, points, frames, 7)
+    assert uv.shape == (2, 200, 49) and uv.dtype == np.float32
+    steps = np.arange(7) - 3.0
+    a, b = (g.ravel() for g in np.meshgrid(steps, steps, indexing="ij"))
+    grid = points[:, None] + a[:, None] * frames[:, None, 0] + b[:, None] * frames[:, None, 1]
+    exact, _ = cam.project(grid.reshape(-1, 3))
+    # Linearised about the centre: the perspective's second-order term at the corners of a
+    # 7x7 patch of one pixel per sample is about 9 / f px (0.06 px at this short focal).
+    error = np.abs(np.stack([uv[0].ravel(), uv[1].ravel()], axis=1) - exact)
+    assert np.nanmax(error) < 11 / FOCAL
+    assert np.nanmax(np.abs(uv[:, :, 24] - cam.project(points)[0].T)) < 1e-3  # the centre
 
 
 def test_bad_input_raises_recon_error(plane, consistent):
@@ -211,13 +224,13 @@ def test_pairs_far_apart_are_left_out_where_closer_pairs_exist():
     ]
     points, normals = np.zeros((2, 3)), np.array([[1.0, 0, 0], [1.0, 0, 0]])
     vis = np.array([[True, True, True, False], [True, False, True, False]])
-    weights = pair_weights(points, normals, vis, cams, ZnccOptions(foreshortening_power=0))
-    expected = np.zeros((4, 4))
-    expected[0, 1] = expected[1, 0] = 1  # the only pair within 45 degrees
-    np.testing.assert_array_equal(weights[0], expected)
-    expected = np.zeros((4, 4))
-    expected[0, 2] = expected[2, 0] = 1  # no close pair: the wide one counts
-    np.testing.assert_array_equal(weights[1], expected)
+    sight = Sightlines.of(points, vis, cams)
+    first, second = camera_pairs(sight.point)
+    pairs = [(sight.point[i], sight.camera[i], sight.camera[j]) for i, j in zip(first, second)]
+    assert pairs == [(0, 0, 1), (0, 1, 2), (1, 0, 2), (0, 0, 2)]
+    weights = pair_weights(normals, sight, first, second, ZnccOptions(foreshortening_power=0))
+    # Point 0: the only pair within 45 degrees; point 1 has no close pair: the wide one counts.
+    np.testing.assert_array_equal(weights, [1, 0, 1, 0])
     cosines = np.cos(azimuths[:2])
-    weighted = pair_weights(points, normals, vis, cams)[0, 0, 1]
+    weighted = pair_weights(normals, sight, first, second)[0]
     assert weighted == pytest.approx(np.prod(cosines) ** 2)
