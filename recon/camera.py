@@ -10,7 +10,7 @@ Conventions (the same as OpenCV's):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from functools import cached_property
 
 import cv2
@@ -85,6 +85,11 @@ class Camera:
             object.__setattr__(self, key, value)
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
+
+    def __getstate__(self) -> dict:
+        """Pickled without what it caches (pixel rays, undistortion maps): a copy sent to
+        another process recomputes them there if it needs them."""
+        return {f.name: self.__dict__[f.name] for f in fields(self)}
 
     # ------------------------------------------------------------------ geometry
     @property

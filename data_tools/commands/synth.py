@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from data_tools.commands.workers import add_worker_flags, execution
 from data_tools.synth.registry import SCENES
 
 
@@ -17,6 +18,7 @@ def add_parser(subparsers) -> None:
     common.add_argument("--resolution", default="1024x768", help="image size WxH (default XGA)")
     common.add_argument("--force", action="store_true", help="replace OUT if it is not empty")
     common.add_argument("--quiet", action="store_true", help="print only the summary")
+    add_worker_flags(common, default="1", what="synth")
     p = subparsers.add_parser(
         "synth",
         help="render a synthetic capture with ground truth",
@@ -47,5 +49,9 @@ def run(args) -> int:
     options["resolution"] = parse_resolution(args.resolution)
     if args.scene == "bvh":
         options |= dict(clip=args.clip, start=args.start, stop=args.stop, step=args.step)
-    print(synthesise(args.scene, args.out, options, args.frames, args.force, progress))
+    how = execution(args, workers=1)
+    summary = synthesise(
+        args.scene, args.out, options, args.frames, args.force, progress, how.workers, how.scheduler
+    )
+    print(summary)
     return 0

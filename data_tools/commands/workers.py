@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 
-def add_worker_flags(p, default: str) -> None:
+def add_worker_flags(p, default: str, what: str = "recon") -> None:
     p.add_argument(
         "--workers",
         type=int,
         metavar="N",
-        help=f"local Dask worker processes for recon (default {default}; 1 runs in this process)",
+        help=f"local Dask worker processes for {what} (default {default}; 1 runs in this process)",
     )
     p.add_argument(
         "--scheduler",
         metavar="tcp://HOST:PORT",
-        help="reconstruct on an existing Dask cluster (its workers must read CAPTURE and OUT "
-        "at the same paths)",
+        help=f"run {what} on an existing Dask cluster (its workers must read and write the "
+        "capture and OUT at the same paths)",
     )
 
 

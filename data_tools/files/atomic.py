@@ -14,6 +14,7 @@ import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import IO
 
 from data_tools.errors import CaptureError
 
@@ -26,16 +27,25 @@ def temporary_path(path: Path, kind: str = "tmp") -> Path:
     return path.with_name(f".{path.name}.{kind}{os.getpid()}")
 
 
-def write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
+@contextmanager
+def streamed(path: Path, mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
+    """Yield a file open (``mode`` ``w`` or ``wb``) on a temporary beside ``path``, which
+    becomes ``path`` when the block ends; for files written piece by piece."""
     path = Path(path)
     tmp = temporary_path(path)
     try:
-        tmp.write_bytes(data)
+        with open(tmp, mode, encoding=None if "b" in mode else encoding) as handle:
+            yield handle
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    with streamed(path, "wb") as handle:
+        handle.write(data)
 
 
 def write_text(path: Path, text: str, encoding: str = "utf-8") -> None:

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from data_tools.errors import CaptureError
-from data_tools.files.atomic import write_text
+from data_tools.files.atomic import streamed
 from tracking.skeleton import Skeleton
 
 ROTATION_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
@@ -55,9 +55,10 @@ def write_bvh(
     lines += [f"Frames: {len(roots)}", f"Frame Time: {frame_time:.6f}"]
     euler = Rotation.from_matrix(local_rotations[:, channelled].reshape(-1, 3, 3))
     angles = euler.as_euler("ZXY", degrees=True).reshape(len(roots), -1)
-    for root, row in zip(roots, angles):
-        lines.append(" ".join(f"{v:.6f}" for v in np.concatenate([root, row])))
-    write_text(path, "\n".join(lines) + "\n", encoding="ascii")
+    with streamed(path, encoding="ascii") as handle:
+        handle.write("\n".join(lines) + "\n")
+        for root, row in zip(roots, angles):
+            handle.write(" ".join(f"{v:.6f}" for v in np.concatenate([root, row])) + "\n")
 
 
 def _children(skeleton: Skeleton) -> list[list[int]]:

@@ -55,7 +55,7 @@ class Track:
 
 
 def write_track(path: Path, track: Track) -> None:
-    write_json(path, track.to_dict())
+    write_json(path, track.to_dict(), rows="frames")
 
 
 def read_track(path: Path) -> Track:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import logging
 import os
+import resource
+import socket
 from collections.abc import Callable, Iterator, Sequence
 from typing import TypeVar
 
@@ -67,6 +69,19 @@ def _on_dask(task, frames, args, workers, scheduler, name):
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def process_memory() -> dict:
+    """This process's host, pid, resident memory now and at its peak (MiB): what a task
+    records about the worker that ran it."""
+    import psutil
+
+    return {
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "rss_mib": round(psutil.Process().memory_info().rss / 2**20, 1),
+        "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+    }
 
 
 def local_cluster(workers: int):

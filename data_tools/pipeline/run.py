@@ -30,7 +30,7 @@ from data_tools.capture.selection import select
 from data_tools.errors import CaptureError
 from data_tools.files import toml
 from data_tools.files.skeleton import read_skeleton
-from data_tools.parallel.runner import check_scheduler
+from data_tools.parallel.runner import check_scheduler, process_memory
 from data_tools.pipeline.config import Execution, RunConfig
 from data_tools.pipeline.log import RunLog
 from data_tools.pipeline.outdir import locked, restored_on_failure
@@ -92,6 +92,7 @@ def run_pipeline(capture_root: Path, out: Path, config: RunConfig, how: Executio
             lines += _reconstruct(out, plan, config.recon, how, log)
             lines += _track(out, plan, config.track, how, log)
             lines.append(f"log          {log.path}")
+            log.line(f"driver peak resident memory {process_memory()['peak_rss_mib']} MiB")
             log.line("finished")
     return "\n".join(lines)
 
@@ -251,7 +252,7 @@ def _track(
 
         def on_frame(frame: str, result) -> None:
             frames_bar.update()
-            log.line(progress_line(frame, result))
+            log.line(f"{progress_line(frame, result)}, driver {process_memory()['rss_mib']} MiB")
 
         lines = track_step(
             out,

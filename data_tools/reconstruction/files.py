@@ -2,7 +2,8 @@
 last so that its presence marks a complete frame:
 
     <frame>.vis.npz   cameras (C,) str, visibility (N, C) bool
-    <frame>.json      per-stage seconds, counts, voxel size, cameras left out
+    <frame>.json      per-stage seconds, counts, voxel size, cameras left out, and the process
+                      that made it (host, pid, resident memory now and at its peak)
     <frame>.ply       vertices, faces, normals, zncc (float), n_views (int)
 """
 
@@ -17,6 +18,7 @@ import numpy as np
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import write_bytes
 from data_tools.files.jsonio import read_json, write_json
+from data_tools.parallel.runner import process_memory
 from data_tools.reconstruction.frame import ReconstructedFrame
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
 
@@ -45,6 +47,7 @@ def write_frame(out: Path, result: ReconstructedFrame, camera_names: list[str]) 
             "mean_zncc": float(zncc[zncc > -1].mean()) if (zncc > -1).any() else None,
             "cameras_left_out": list(result.left_out),
             "seconds": {k: round(v, 3) for k, v in result.seconds.items()},
+            "process": process_memory(),
         },
     )
     write_ply(folder / f"{result.frame}.ply", result.mesh)

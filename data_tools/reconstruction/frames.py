@@ -57,7 +57,8 @@ def reconstruct_frames(
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = list(frames)
     kept = [f for f in frames if not force and frame_complete(out, f)]
-    todo = [f for f in frames if f not in kept]
+    done = set(kept)
+    todo = [f for f in frames if f not in done]
     outcomes = [FrameOutcome(f, "kept") for f in kept]
     for outcome in outcomes:
         on_outcome(outcome)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from data_tools.report.style import (
     frame_axis,
+    markers,
     new_figure,
     save,
     shade_notes,
@@ -50,8 +51,7 @@ def _joint_error_panel(ax, result: dict, tracks: dict, voxel_cm: float | None, l
         ax.plot(
             [int(f) for f in errors["frames"]],
             errors["mean_cm"],
-            marker="o",
-            markersize=3.5,
+            **markers(len(errors["frames"])),
             label=track_label(label, tracks[label]["method"]) if labelled else None,
             **track_style(label),
         )
@@ -82,17 +82,22 @@ def reconstruction_figure(result: dict, folder: Path) -> str | None:
     for ax in (accuracy, complete, auc):
         shade_notes(ax, result["scene"], labelled=ax is accuracy)
         ax.grid(alpha=0.3)
-    accuracy.plot(numbers, [r["accuracy_mean_cm"] for r in rows], "o-", label="mean")
-    accuracy.plot(numbers, [r["accuracy_p90_cm"] for r in rows], "s--", label="90th percentile")
+    dots = markers(len(rows))
+    accuracy.plot(numbers, [r["accuracy_mean_cm"] for r in rows], "-", label="mean", **dots)
+    accuracy.plot(
+        numbers, [r["accuracy_p90_cm"] for r in rows], "--", label="90th percentile", **dots
+    )
     accuracy.set_ylabel("distance to true\nsurface (cm)")
     accuracy.set_ylim(bottom=0)
     accuracy.set_title("Reconstruction against the true surface")
     accuracy.legend(loc="upper left", fontsize=9)
-    complete.plot(numbers, [r["completeness_pct"] for r in rows], "o-", color="#2ca02c")
+    complete.plot(numbers, [r["completeness_pct"] for r in rows], "-", color="#2ca02c", **dots)
     complete.set_ylabel(f"true surface within\n{100 * options['complete_within_m']:g} cm (%)")
     complete.set_ylim(0, 100)
     values = [r.get("zncc_auc") for r in rows]
-    auc.plot(numbers, [float("nan") if v is None else v for v in values], "o-", color="#8c564b")
+    auc.plot(
+        numbers, [float("nan") if v is None else v for v in values], "-", color="#8c564b", **dots
+    )
     auc.axhline(0.5, color="#555555", linestyle=":", label="chance")
     auc.set_ylabel("ROC AUC of -ZNCC")
     auc.set_ylim(0, 1)

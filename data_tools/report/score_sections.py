@@ -11,8 +11,10 @@ from data_tools.evaluation.tables import comparison_rows
 from data_tools.report import curves, timings
 from data_tools.report.inputs import Run
 from data_tools.report.options import ReportOptions
-from data_tools.report.page import Section, figure, note, table
-from data_tools.report.style import track_label
+from data_tools.report.page import Section, figure, note, paragraph, table
+from data_tools.report.style import LONG_RUN, track_label
+
+WORST = 10  # frames listed under a long run's summary
 
 
 def joint_section(run: Run, folder: Path, options: ReportOptions) -> Section:
@@ -85,9 +87,28 @@ def reconstruction_section(run: Run, folder: Path, options: ReportOptions) -> Se
         ("wrong_vertices", "wrong vertices"),
         ("unseen_vertices", "seen by < 2 cameras"),
     ]
-    rows = [[r.get(k) for k, _ in keys] for r in result["reconstruction"]]
+    records = result["reconstruction"]
+    if len(records) > LONG_RUN:
+        section.blocks.append(
+            paragraph(f"Over the {len(records)} frames, then the {WORST} worst (90th pct):")
+        )
+        section.blocks.append(table([h for _, h in keys], summary_rows(records, keys)))
+        records = sorted(records, key=lambda r: r["accuracy_p90_cm"], reverse=True)[:WORST]
+    rows = [[r.get(k) for k, _ in keys] for r in records]
     section.blocks.append(table([h for _, h in keys], rows))
     return section
+
+
+def summary_rows(records: list[dict], keys: list[tuple[str, str]]) -> list[list]:
+    """Mean, median and largest over ``records`` of every numeric column but the frame's."""
+    rows = []
+    for label, reduce in (("mean", np.mean), ("median", np.median), ("largest", np.max)):
+        row = [label]
+        for key, _ in keys[1:]:
+            values = [r[key] for r in records if isinstance(r.get(key), (int, float))]
+            row.append(float(reduce(values)) if values else None)
+        rows.append(row)
+    return rows
 
 
 def timing_section(run: Run, folder: Path, options: ReportOptions) -> Section:

@@ -25,6 +25,7 @@ NOTE_STYLES = {
     "contact_frames": ("parts in contact", "#7fc8a9"),
 }
 DPI = 100
+LONG_RUN = 60  # frames: beyond, figures draw lines without markers and tables summarise
 
 
 def track_label(label: str, method: str | None) -> str:
@@ -43,20 +44,37 @@ def track_style(label: str) -> dict:
 
 
 def shade_notes(ax: Axes, notes: dict[str, list[str]], labelled: bool = True) -> None:
-    """Shade the noted frames (e.g. phantom, contact) behind a plot over frame numbers; with
-    ``labelled``, each kind of note appears once in the legend."""
+    """Shade the noted frames (e.g. phantom, contact) behind a plot over frame numbers, one
+    span per run of consecutive frames; with ``labelled``, each kind of note appears once in
+    the legend."""
     for key, frames in notes.items():
         name, colour = NOTE_STYLES.get(key, (key.replace("_", " "), "#cccccc"))
-        for i, number in enumerate(sorted(int(f) for f in frames)):
+        for i, (first, last) in enumerate(frame_runs(int(f) for f in frames)):
             ax.axvspan(
-                number - 0.5,
-                number + 0.5,
+                first - 0.5,
+                last + 0.5,
                 color=colour,
                 alpha=0.35,
                 linewidth=0,
                 label=f"{name} frames" if labelled and i == 0 else None,
                 zorder=0,
             )
+
+
+def frame_runs(numbers) -> list[tuple[int, int]]:
+    """``[(first, last)]`` of the runs of consecutive integers in ``numbers``."""
+    runs: list[list[int]] = []
+    for number in sorted(set(numbers)):
+        if runs and number == runs[-1][1] + 1:
+            runs[-1][1] = number
+        else:
+            runs.append([number, number])
+    return [(a, b) for a, b in runs]
+
+
+def markers(count: int) -> dict:
+    """Point markers for a curve of ``count`` frames, none for long runs (they would merge)."""
+    return {"marker": "o", "markersize": 3.5} if count <= LONG_RUN else {}
 
 
 def frame_axis(ax: Axes, frames: list[str]) -> None:

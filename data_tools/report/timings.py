@@ -9,6 +9,8 @@ from matplotlib import colormaps
 
 from data_tools.report.style import frame_axis, new_figure, save
 
+MAX_BARS = 150
+
 
 def stage_table(recon: dict[str, dict[str, float]], tracking: dict[str, float]) -> dict:
     """``{stage: (T,) float64 seconds}`` over the union of frames (0 where a stage has no
@@ -25,21 +27,28 @@ def stage_table(recon: dict[str, dict[str, float]], tracking: dict[str, float]) 
 
 
 def timing_figure(table: dict, folder: Path) -> str | None:
-    """Stacked bars of seconds per frame and stage; ``None`` when nothing was timed."""
+    """Stacked bars of seconds per frame and stage (of the mean over runs of consecutive
+    frames where there are more than :data:`MAX_BARS`); ``None`` when nothing was timed."""
     frames, stages = table["frames"], table["stages"]
     if not frames:
         return None
     fig = new_figure(9, 3.8)
     ax = fig.add_subplot()
     numbers = np.array([int(f) for f in frames])
+    groups = np.array_split(np.arange(len(frames)), min(len(frames), MAX_BARS))
+    centres = np.array([numbers[g].mean() for g in groups])
+    width = 0.8 * max(1.0, (numbers[-1] - numbers[0] + 1) / len(groups))
     colours = colormaps["tab10"]
-    bottom = np.zeros(len(frames))
+    bottom = np.zeros(len(groups))
     for i, (stage, seconds) in enumerate(stages.items()):
-        ax.bar(numbers, seconds, bottom=bottom, width=0.8, color=colours(i % 10), label=stage)
-        bottom += seconds
+        means = np.array([seconds[g].mean() for g in groups])
+        ax.bar(centres, means, bottom=bottom, width=width, color=colours(i % 10), label=stage)
+        bottom += means
     frame_axis(ax, frames)
     ax.set_ylabel("seconds")
-    ax.set_title("Wall time per frame and stage")
+    per_bar = len(frames) / len(groups)
+    title = "Wall time per frame and stage"
+    ax.set_title(title if per_bar == 1 else f"{title} (mean of about {per_bar:.0f} frames a bar)")
     ax.grid(axis="y", alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=9)
     return save(fig, folder, "timings.png")

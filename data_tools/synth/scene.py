@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -11,6 +13,7 @@ from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import write_skeleton
 from data_tools.files.track import Track, write_track
+from data_tools.parallel.runner import run_frames
 from data_tools.synth.body import CapsuleBody, Pose
 from data_tools.synth.measure import part_gap, phantom_volume
 from data_tools.synth.render import BodyRenderer, Lighting
@@ -81,41 +84,67 @@ def write_scene(
     lighting: Lighting | None = None,
     mesh_edge: float = 0.01,
     progress=None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
 ) -> list[FrameStats]:
     """Render ``scene`` and write it as a capture in ``out`` (see docs/capture-format.md).
+
+    Frames are rendered one task each (:func:`data_tools.parallel.runner.run_frames`:
+    ``workers`` local processes, ``1`` in this process, or a Dask ``scheduler`` whose workers
+    write ``out`` at the same path); each frame's noise comes from its own stream, seeded by
+    ``seed`` and the frame id, so the images do not depend on how the frames are spread.
+    ``progress(frame)`` is called as each frame is written.
 
     Returns the per-frame ground-truth statistics, also saved in ``ground_truth/scene.json``.
     """
     out = Path(out)
     lighting = lighting or Lighting()
-    rng = np.random.default_rng([seed, 1])
-    renderer = BodyRenderer(scene.body)
     for sub in ("calibration", "ground_truth/meshes"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     write_colmap_text(scene.cameras, out / "calibration")
-    stats = []
-    for frame, pose in zip(scene.frame_ids, scene.poses):
-        views = renderer.render(pose, scene.cameras, lighting, rng)
-        for cam, (rgb, mask) in zip(scene.cameras, views):
-            write_image(out / "images" / cam.name / f"{frame}.png", rgb)
-            write_image(out / "masks" / cam.name / f"{frame}.png", mask.astype(np.uint8) * 255)
-        write_ply(
-            out / "ground_truth" / "meshes" / f"{frame}.ply",
-            scene.body.surface_mesh(pose, mesh_edge),
-        )
-        masks = [mask for _, mask in views]
-        gaps = [part_gap(scene.body, pose, a, b) for a, b in scene.non_adjacent]
-        stats.append(
-            FrameStats(
-                frame,
-                min(gaps) if gaps else float("inf"),
-                1000 * phantom_volume(scene.body, pose, scene.cameras, masks),
-            )
-        )
+    digest = hashlib.sha256(pickle.dumps((scene.body, scene.cameras))).hexdigest()
+    args = (scene, digest, out, seed, lighting, mesh_edge)
+    by_frame = {}
+    for stats in run_frames(_render_frame, scene.frame_ids, args, workers, scheduler, "synth"):
+        by_frame[stats.frame] = stats
         if progress:
-            progress(frame)
+            progress(stats.frame)
+    stats = [by_frame[frame] for frame in scene.frame_ids]
     _write_ground_truth(scene, out, stats)
     return stats
+
+
+def _render_frame(frame, scene, digest, out, seed, lighting, mesh_edge) -> FrameStats:
+    """One frame's images, masks and true mesh written into ``out``; its statistics."""
+    renderer, cameras = _renderer(scene, digest)
+    pose = scene.poses[scene.frame_ids.index(frame)]
+    rng = np.random.default_rng([seed, 1, *frame.encode()])
+    views = renderer.render(pose, cameras, lighting, rng)
+    for cam, (rgb, mask) in zip(cameras, views):
+        write_image(out / "images" / cam.name / f"{frame}.png", rgb)
+        write_image(out / "masks" / cam.name / f"{frame}.png", mask.astype(np.uint8) * 255)
+    write_ply(
+        out / "ground_truth" / "meshes" / f"{frame}.ply", scene.body.surface_mesh(pose, mesh_edge)
+    )
+    gaps = [part_gap(scene.body, pose, a, b) for a, b in scene.non_adjacent]
+    masks = [mask for _, mask in views]
+    return FrameStats(
+        frame,
+        min(gaps) if gaps else float("inf"),
+        1000 * phantom_volume(scene.body, pose, cameras, masks),
+    )
+
+
+_RENDERERS: dict[str, tuple[BodyRenderer, list[Camera]]] = {}
+
+
+def _renderer(scene: SynthScene, digest: str) -> tuple[BodyRenderer, list[Camera]]:
+    """The scene's renderer and cameras, kept per process while ``digest`` (of the body and
+    cameras) holds: the cameras cache their pixel rays, which take longer than a frame."""
+    if digest not in _RENDERERS:
+        _RENDERERS.clear()
+        _RENDERERS[digest] = (BodyRenderer(scene.body), list(scene.cameras))
+    return _RENDERERS[digest]
 
 
 def _write_ground_truth(scene: SynthScene, out: Path, stats: list[FrameStats]) -> None:

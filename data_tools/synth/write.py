@@ -21,10 +21,14 @@ def synthesise(
     frames: str | None = None,
     force: bool = False,
     progress: Callable[[str, int, int], None] = lambda frame, done, total: None,
+    workers: int | None = 1,
+    scheduler: str | None = None,
 ) -> str:
     """Render scene ``name`` built with ``options`` (``seed``, ``n_cameras``, ``resolution``)
     into ``out``, which is replaced only once complete; ``frames``: a slice over the scene's
-    frames. Returns the capture's summary and its ground-truth statistics."""
+    frames; ``workers``, ``scheduler``: where the frames render
+    (:func:`data_tools.parallel.runner.run_frames`). Returns the capture's summary and its
+    ground-truth statistics."""
     if not 2 <= options["n_cameras"] <= 200:
         raise CaptureError(f"--cameras {options['n_cameras']}: use 2 to 200 cameras")
     scene = make_scene(name, **options)
@@ -38,5 +42,12 @@ def synthesise(
         progress(frame, done[0], len(scene.frame_ids))
 
     with replaced_folder(out, force) as tmp:
-        stats = write_scene(scene, tmp, seed=options["seed"], progress=rendered)
+        stats = write_scene(
+            scene,
+            tmp,
+            seed=options["seed"],
+            progress=rendered,
+            workers=workers,
+            scheduler=scheduler,
+        )
     return capture_summary(load_capture(out)) + "\n" + stats_table(stats)

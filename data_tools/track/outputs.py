@@ -36,7 +36,7 @@ def write_outputs(out: Path, tracker: Tracker, frames: list[str], fps: float) ->
         write_ply(tmp / "model.ply", mesh)
         write_skeleton(tmp / "skeleton.json", model.skeleton)
     results = fill_gaps(tracker.space, tracker.results)
-    write_json(out / "track.json", track_record(tracker, frames, results))
+    write_json(out / "track.json", track_record(tracker, frames, results), rows="frames")
     write_bvh(
         out / "motion.bvh",
         model.skeleton,

@@ -23,15 +23,23 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
     suspect = [f for f, r in zip(frames, results) if r.status == "suspect"]
     missing = [f"{f} ({r.reason})" for f, r in zip(frames, results) if r.status == "missing"]
     note = " (not fitted: pose interpolated or carried)"
-    carried = "; ".join(missing) + note if missing else "none"
+    carried = _listed(missing, "; ") + note if missing else "none"
     seconds = [r.seconds for r in results[1:] if r.status != "missing"] or [0.0]
     lines = [
         f"tracked      {len(frames)} frames ({frames[0]} .. {frames[-1]}), method "
         f"{tracker.options.method}, model {len(tracker.model.vertices)} vertices "
         f"(edge {100 * tracker.model.edge:.1f} cm)",
         f"time         median {np.median(seconds):.2f} s per frame",
-        f"suspect      {', '.join(suspect) if suspect else 'none'}",
+        f"suspect      {_listed(suspect)}",
         f"missing      {carried}",
         f"written      {out / 'track.json'}, {out / 'motion.bvh'}, {out / 'model'}/",
     ]
     return "\n".join(lines)
+
+
+def _listed(items: list[str], separator: str = ", ", most: int = 10) -> str:
+    """The items, the first ``most`` and a count of the others for long runs; ``none``."""
+    if not items:
+        return "none"
+    shown = separator.join(items[:most])
+    return shown if len(items) <= most else f"{len(items)}: {shown} and {len(items) - most} more"
