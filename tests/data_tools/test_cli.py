@@ -69,3 +69,16 @@ def test_synth_never_overwrites_without_force(tmp_path, capsys):
     assert main([*args, "--force"]) == 0
     assert not (out / "precious.txt").exists() and (out / "skeleton.json").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cap"]  # no partial or old copies
+
+
+def test_synth_frames_do_not_depend_on_which_others_are_rendered(tmp_path):
+    """Each frame's noise has its own stream: frame 6 alone is frame 6 of a longer render."""
+    argv = ["--cameras", "3", "--resolution", "64x48", "--quiet"]
+    assert main(["synth", "paper-cg", str(tmp_path / "a"), "--frames", "5:7", *argv]) == 0
+    assert main(["synth", "paper-cg", str(tmp_path / "b"), "--frames", "6:7", *argv]) == 0
+    for kind in ("images", "masks"):
+        for cam in ("cam00", "cam02"):
+            a = (tmp_path / "a" / kind / cam / "000006.png").read_bytes()
+            assert a == (tmp_path / "b" / kind / cam / "000006.png").read_bytes()
+    five = (tmp_path / "a" / "images" / "cam00" / "000005.png").read_bytes()
+    assert five != (tmp_path / "a" / "images" / "cam00" / "000006.png").read_bytes()

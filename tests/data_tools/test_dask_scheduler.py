@@ -97,3 +97,15 @@ def test_scheduler_without_workers_is_refused(tmp_path, capsys, monkeypatch):
     finally:
         os.killpg(scheduler.pid, signal.SIGKILL)
         scheduler.wait()
+
+
+def test_synth_on_the_scheduler_writes_the_in_process_capture(cluster, tmp_path):
+    argv = ["paper-cg", "--frames", "5:8", "--cameras", "3", "--resolution", "64x48", "--quiet"]
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    assert main(["synth", argv[0], str(local), *argv[1:]]) == 0
+    assert main(["synth", argv[0], str(remote), *argv[1:], "--scheduler", cluster]) == 0
+    files = sorted(p.relative_to(local) for p in local.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(remote) for p in remote.rglob("*") if p.is_file())
+    assert len([f for f in files if f.parts[0] == "images"]) == 9
+    for name in files:
+        assert (remote / name).read_bytes() == (local / name).read_bytes(), name

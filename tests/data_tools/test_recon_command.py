@@ -1,5 +1,6 @@
 """`mvcap recon` end to end on a small synthetic capture."""
 
+import os
 import shutil
 
 import numpy as np
@@ -50,8 +51,12 @@ def test_writes_meshes_with_zncc_and_visibility(small, tmp_path):
         assert np.linalg.norm(mesh.normals, axis=1).min() > 0.99
         # The hull lies on or just outside the true surface at these open frames.
         distance = scene.body.signed_distance(mesh.vertices, scene.poses[t])
-        voxel = read_json(out / "meshes" / f"{frame}.json")["voxel"]
+        record = read_json(out / "meshes" / f"{frame}.json")
+        voxel = record["voxel"]
         assert distance.min() > -voxel and np.median(distance) < 2 * voxel
+        process = record["process"]  # this process made it (--workers 1)
+        assert process["pid"] == os.getpid()
+        assert 0 < process["rss_mib"] <= process["peak_rss_mib"]
         assert np.median(zncc[n_views >= 2]) > 0.5
 
 

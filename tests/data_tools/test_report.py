@@ -10,6 +10,7 @@ import subprocess
 import tempfile
 from html.parser import HTMLParser
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -18,7 +19,9 @@ import pytest
 from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.ingest.middlebury import load_middlebury
+from data_tools.report import timings
 from data_tools.report.camera_layout import ground_axes, scene_up
+from data_tools.report.score_sections import reconstruction_section
 from data_tools.report.zncc_meshes import RenderOptions, View, render
 from recon.camera import Camera
 from recon.mesh import Mesh
@@ -251,3 +254,50 @@ def test_render_of_a_square_facing_the_view():
     centre = image[image.shape[0] // 2, image.shape[1] // 2]
     np.testing.assert_allclose(centre, [0.2, 0.4, 0.8], atol=1e-3)  # faces the eye: full light
     assert image.shape[0] < 64 and (image[0, 0] == 1).all()  # cropped, white around
+
+
+def test_a_long_run_is_summarised_worst_frames_first(tmp_path):
+    rng = np.random.default_rng(0)
+    rows = [
+        {
+            "frame": f"{t:06d}",
+            "vertices": 1000,
+            "accuracy_mean_cm": float(rng.uniform(0.1, 0.3)),
+            "accuracy_p90_cm": float(rng.uniform(0.2, 0.5)) + (2.0 if t in (17, 400) else 0),
+            "completeness_pct": 99.0,
+            "zncc_auc": None,
+        }
+        for t in range(600)
+    ]
+    result = {
+        "reconstruction": rows,
+        "frames": [r["frame"] for r in rows],
+        "scene": {"contact_frames": [f"{t:06d}" for t in (*range(100, 140), 300)]},
+        "options": {"complete_within_m": 0.01, "wrong_beyond_m": 0.02},
+    }
+    run = SimpleNamespace(result=result)
+    html = "".join(reconstruction_section(run, tmp_path, None).blocks)
+    tables = re.findall(r"<tbody>(.*?)</tbody>", html)
+    summary, worst = (re.findall(r"<tr>(.*?)</tr>", t) for t in tables)
+    assert [re.findall(r"<td>(.*?)</td>", r)[0] for r in summary] == ["mean", "median", "largest"]
+    assert re.findall(r"<td>(.*?)</td>", summary[0])[1] == "1000.00"
+    frames = [re.findall(r"<td>(.*?)</td>", r)[0] for r in worst]
+    assert len(frames) == 10 and frames[:2] in (["000017", "000400"], ["000400", "000017"])
+    assert (tmp_path / "reconstruction.png").is_file()
+
+
+def test_timings_of_a_long_run_are_bars_of_frame_means(tmp_path, monkeypatch):
+    seconds = np.random.default_rng(1).uniform(0.5, 2.0, (2, 1000))
+    table = timings.stage_table(
+        {f"{t:06d}": {"hull": seconds[0, t], "refine": seconds[1, t]} for t in range(1000)}, {}
+    )
+    drawn = []
+    monkeypatch.setattr(timings, "save", lambda fig, folder, name: drawn.append(fig) or name)
+    assert timings.timing_figure(table, tmp_path) == "timings.png"
+    bars = drawn[0].axes[0].patches
+    assert len(bars) == 2 * timings.MAX_BARS
+    widths = np.array([b.get_width() for b in bars])
+    heights = np.array([b.get_height() for b in bars]).reshape(2, -1)
+    sizes = np.array([len(g) for g in np.array_split(np.arange(1000), timings.MAX_BARS)])
+    np.testing.assert_allclose((heights * sizes).sum(axis=1), seconds.sum(axis=1))
+    assert np.all(widths > 1)

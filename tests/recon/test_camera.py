@@ -1,3 +1,5 @@
+import pickle
+
 import cv2
 import numpy as np
 import pytest
@@ -99,3 +101,12 @@ def test_invalid_cameras_are_refused(change, message):
     } | change
     with pytest.raises(CalibrationError, match=message):
         Camera(**args)
+
+
+def test_a_pickled_camera_leaves_its_caches_behind():
+    cam = Camera("c", K, STRONG, np.eye(3), [0, 0, 2.0], 64, 48)
+    rays = cam.pixel_grid_rays
+    copy = pickle.loads(pickle.dumps(cam))
+    assert "pixel_grid_rays" not in copy.__dict__
+    np.testing.assert_array_equal(copy.pixel_grid_rays, rays)
+    np.testing.assert_array_equal(copy.dist, cam.dist)
