@@ -76,7 +76,7 @@ def _frame(scene: str, root: Path, frame: str, trees: dict, voxel: float, repeat
             for version in VERSIONS:
                 out = Path(tmp) / f"{version}-{i}.npz"
                 _run(trees[version], root, frame, voxel, out)
-                with np.load(out) as data:
+                with np.load(out, allow_pickle=False) as data:
                     runs[version].append(json.loads(str(data["record"])))
                     if version not in meshes:
                         meshes[version] = {key: data[key] for key in data.files if key != "record"}

@@ -157,15 +157,17 @@ class Camera:
         """Undistort pixels to normalised image coordinates ``(N, 2) float64`` (``x/z, y/z``)."""
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
         if not self.is_distorted:
-            homogeneous = np.concatenate([uv[:, 0], np.ones((len(uv), 1))], axis=1)
-            return np.linalg.solve(self.K, homogeneous.T).T[:, :2]
+            # K is upper triangular: back substitution (LAPACK's threads crawl on a busy machine).
+            (fx, skew, cx), (_, fy, cy) = self.K[:2]
+            y = (uv[:, 0, 1] - cy) / fy
+            return np.stack([(uv[:, 0, 0] - cx - skew * y) / fx, y], axis=1)
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
         return cv2.undistortPoints(uv, self.K, self.dist, criteria=criteria).reshape(-1, 2)
 
     def pixel_rays(self, uv: np.ndarray) -> np.ndarray:
         """Unit viewing rays ``(N, 3) float64`` in world coordinates through pixels ``(N, 2)``."""
         xy = self.normalized_from_pixels(uv)
-        d = np.hstack([xy, np.ones((len(xy), 1))]) @ self.R
+        d = np.einsum("ij,jk->ik", np.hstack([xy, np.ones((len(xy), 1))]), self.R)
         return d / np.linalg.norm(d, axis=1, keepdims=True)
 
     @cached_property

@@ -640,7 +640,7 @@ CASES = [
         "unknown-scene",
         "synth paper-xx {root}/new",
         _nothing,
-        "argument scene: invalid choice: 'paper-xx'",
+        "argument SCENE: invalid choice: 'paper-xx'",
         code=2,
     ),
 ]

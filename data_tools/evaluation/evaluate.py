@@ -7,8 +7,9 @@ surface (metres, float32, by frame id), which the report colours the meshes with
 
 from __future__ import annotations
 
-import io
-from collections.abc import Callable
+import zipfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ from data_tools.evaluation.measures import (
 )
 from data_tools.evaluation.methods import METHODS_FOLDER, run_methods
 from data_tools.evaluation.tables import describe, write_tables
-from data_tools.files.atomic import write_bytes
+from data_tools.files.atomic import streamed
 from data_tools.files.jsonio import read_json, write_json
 from data_tools.files.track import read_track
 from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
@@ -57,22 +58,25 @@ def score_run(
         if capture is None:
             raise CaptureError("--methods needs the capture: give --capture or --gt")
         run_methods(capture, out, methods, force, say)
-    result, distances = evaluate(out, gt, methods, options)
+    with distances_file(out) as keep:
+        result = evaluate(out, gt, methods, options, keep)
     result["capture"] = str(capture.resolve()) if capture else None
     write_json(out / EVAL, result)
     write_tables(out, result)
-    write_distances(out, distances)
     return describe(result, out)
 
 
 def evaluate(
-    out: Path, gt: Path | None, methods: list[str], options: SurfaceOptions
-) -> tuple[dict, dict[str, np.ndarray]]:
-    """The content of eval.json (see docs/reports.md), and the distances of each scored
-    frame's vertices to the true surface (``(N,) float64`` metres, by frame id)."""
+    out: Path,
+    gt: Path | None,
+    methods: list[str],
+    options: SurfaceOptions,
+    keep: Callable[[str, np.ndarray], None],
+) -> dict:
+    """The content of eval.json (see docs/reports.md); ``keep(frame, distances)`` is given
+    each scored frame's vertex distances to the true surface (``(N,) float64`` metres)."""
     frames = mesh_frames(out / MESHES) if (out / MESHES).is_dir() else []
     skipped = {}
-    distances = {}
     result = {
         "out": str(out),
         "ground_truth": str(gt.resolve()) if gt else None,
@@ -83,7 +87,7 @@ def evaluate(
         "frames": frames,
         "scene": scene_notes(gt, frames, skipped),
         "tracks": evaluate_tracks(out, gt, methods, skipped),
-        "reconstruction": evaluate_meshes(out, gt, frames, options, skipped, distances),
+        "reconstruction": evaluate_meshes(out, gt, frames, options, skipped, keep),
     }
     records = read_frame_records(out / MESHES, frames)
     result["recon_seconds"] = {f: r["seconds"] for f, r in records.items()}
@@ -92,14 +96,25 @@ def evaluate(
     if not frames:
         skipped["recon_seconds"] = f"no meshes in {out / MESHES}"
     result["skipped"] = skipped
-    return result, distances
+    return result
 
 
-def write_distances(out: Path, distances: dict[str, np.ndarray]) -> None:
-    """OUT/eval_distances.npz: per frame id, ``(N,) float32`` vertex distances, metres."""
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **{f: d.astype(np.float32) for f, d in distances.items()})
-    write_bytes(Path(out) / DISTANCES, buffer.getvalue())
+@contextmanager
+def distances_file(out: Path) -> Iterator[Callable[[str, np.ndarray], None]]:
+    """Yield ``keep(frame, distances)``, which adds a frame's ``(N,) float32`` vertex distances
+    (metres) to OUT/eval_distances.npz as it comes (the layout of ``np.savez_compressed``), so
+    that a long run's distances are never all in memory; the file replaces the old one at the
+    end of the block."""
+    with (
+        streamed(Path(out) / DISTANCES, "wb") as handle,
+        zipfile.ZipFile(handle, "w", zipfile.ZIP_DEFLATED) as archive,
+    ):
+
+        def keep(frame: str, distances: np.ndarray) -> None:
+            with archive.open(f"{frame}.npy", "w", force_zip64=True) as entry:
+                np.lib.format.write_array(entry, np.asarray(distances, dtype=np.float32))
+
+        yield keep
 
 
 def scene_notes(gt: Path | None, frames: list[str], skipped: dict) -> dict:
@@ -167,10 +182,10 @@ def evaluate_meshes(
     frames: list[str],
     options: SurfaceOptions,
     skipped: dict,
-    distances: dict,
+    keep: Callable[[str, np.ndarray], None],
 ) -> list[dict]:
     """Per frame: accuracy, completeness and ZNCC scores against ground_truth/meshes; each
-    frame's vertex distances go into ``distances``."""
+    frame's vertex distances are given to ``keep(frame, distances)``."""
     truth_dir = gt / "meshes" if gt else None
     if truth_dir is None or not truth_dir.is_dir():
         skipped["reconstruction"] = f"no {truth_dir}" if gt else "no --gt"
@@ -181,7 +196,8 @@ def evaluate_meshes(
         if not truth_path.is_file():
             missing.append(frame)
             continue
-        record, distances[frame] = frame_scores(out / MESHES / f"{frame}.ply", truth_path, options)
+        record, distances = frame_scores(out / MESHES / f"{frame}.ply", truth_path, options)
+        keep(frame, distances)
         records.append(record)
     if missing:
         skipped["reconstruction frames"] = f"no true mesh for {', '.join(missing)}"

@@ -26,7 +26,7 @@ class Run:
         result: OUT/eval.json; ``capture``: the capture; ``frames``: the frames with a mesh;
         recon: their ``<frame>.json`` records; tracks: OUT/track.json as ``"track"`` and the
         methods eval.json lists; truth: the true joints; missing: what could not be had, why;
-        distance_file: OUT/eval_distances.npz's arrays by frame id.
+        distance_file: OUT/eval_distances.npz, if there is one (read a frame at a time).
     """
 
     out: Path
@@ -37,7 +37,7 @@ class Run:
     tracks: dict[str, Track]
     truth: Track | None
     missing: list[str]
-    distance_file: dict[str, np.ndarray] | None = None
+    distance_file: Path | None = None
     meshes: dict[str, Mesh] = field(default_factory=dict)
 
     def mesh(self, frame: str) -> Mesh:
@@ -48,10 +48,14 @@ class Run:
     def distances(self, frame: str) -> np.ndarray | None:
         """``(N,) float32`` distance (metres) of the frame's vertices to the true surface, as
         `mvcap eval` measured it; ``None`` where it did not (or for another mesh)."""
-        if self.distance_file is None or frame not in self.distance_file:
+        if self.distance_file is None:
             return None
-        values = self.distance_file[frame]
-        return values if values.shape == (self.mesh(frame).n_vertices,) else None
+        values = read_distances(self.distance_file, frame)
+        return (
+            values
+            if values is not None and values.shape == (self.mesh(frame).n_vertices,)
+            else None
+        )
 
     def errors(self, label: str | None) -> dict[str, float]:
         """Frame to mean joint error (cm) of a track, from eval.json; empty without."""
@@ -111,7 +115,7 @@ def load_run(out: Path, capture: Path | None) -> Run:
         tracks,
         truth,
         missing,
-        read_distances(out / DISTANCES),
+        out / DISTANCES if (out / DISTANCES).is_file() else None,
     )
 
 
@@ -124,12 +128,10 @@ def read_eval(path: Path) -> dict:
     return result
 
 
-def read_distances(path: Path) -> dict[str, np.ndarray] | None:
-    """The arrays of OUT/eval_distances.npz by frame id; ``None`` without a readable file."""
-    if not path.is_file():
-        return None
+def read_distances(path: Path, frame: str) -> np.ndarray | None:
+    """One frame's array of OUT/eval_distances.npz; ``None`` where the file has none."""
     try:
         with np.load(path, allow_pickle=False) as data:
-            return {key: data[key] for key in data.files}
+            return data[frame] if frame in data.files else None
     except (OSError, ValueError) as exc:
         raise CaptureError(f"{path}: not a distances file of `mvcap eval` ({exc})") from None

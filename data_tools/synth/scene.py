@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import hashlib
-import pickle
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -102,8 +101,7 @@ def write_scene(
     for sub in ("calibration", "ground_truth/meshes"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     write_colmap_text(scene.cameras, out / "calibration")
-    digest = hashlib.sha256(pickle.dumps((scene.body, scene.cameras))).hexdigest()
-    args = (scene, digest, out, seed, lighting, mesh_edge)
+    args = (scene, uuid.uuid4().hex, out, seed, lighting, mesh_edge)
     by_frame = {}
     for stats in run_frames(_render_frame, scene.frame_ids, args, workers, scheduler, "synth"):
         by_frame[stats.frame] = stats
@@ -114,9 +112,9 @@ def write_scene(
     return stats
 
 
-def _render_frame(frame, scene, digest, out, seed, lighting, mesh_edge) -> FrameStats:
+def _render_frame(frame, scene, token, out, seed, lighting, mesh_edge) -> FrameStats:
     """One frame's images, masks and true mesh written into ``out``; its statistics."""
-    renderer, cameras = _renderer(scene, digest)
+    renderer, cameras = _renderer(scene, token)
     pose = scene.poses[scene.frame_ids.index(frame)]
     rng = np.random.default_rng([seed, 1, *frame.encode()])
     views = renderer.render(pose, cameras, lighting, rng)
@@ -138,13 +136,14 @@ def _render_frame(frame, scene, digest, out, seed, lighting, mesh_edge) -> Frame
 _RENDERERS: dict[str, tuple[BodyRenderer, list[Camera]]] = {}
 
 
-def _renderer(scene: SynthScene, digest: str) -> tuple[BodyRenderer, list[Camera]]:
-    """The scene's renderer and cameras, kept per process while ``digest`` (of the body and
-    cameras) holds: the cameras cache their pixel rays, which take longer than a frame."""
-    if digest not in _RENDERERS:
+def _renderer(scene: SynthScene, token: str) -> tuple[BodyRenderer, list[Camera]]:
+    """The scene's renderer and cameras, kept per process for the frames of one
+    :func:`write_scene` (``token``): the cameras cache their pixel rays, which take about as
+    long as a frame."""
+    if token not in _RENDERERS:
         _RENDERERS.clear()
-        _RENDERERS[digest] = (BodyRenderer(scene.body), list(scene.cameras))
-    return _RENDERERS[digest]
+        _RENDERERS[token] = (BodyRenderer(scene.body), list(scene.cameras))
+    return _RENDERERS[token]
 
 
 def _write_ground_truth(scene: SynthScene, out: Path, stats: list[FrameStats]) -> None:
