@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -186,7 +187,31 @@ def report_size(folder: Path) -> dict:
         "index_html_kb": round((folder / "index.html").stat().st_size / 1e3, 1),
         "folder_mb": round(_size(folder) / 1e6, 2),
         "images": len(list(folder.glob("*.png"))),
+        "chromium_load_ms": page_load_ms(folder),
     }
+
+
+def page_load_ms(folder: Path) -> float | None:
+    """Milliseconds from navigation to the load event (every image decoded) of a copy of the
+    page with a probe, in headless Chromium; ``None`` without Chromium."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        return None
+    probe = folder / ".probe.html"
+    script = (
+        '<script>window.addEventListener("load", function () { document.body.setAttribute('
+        '"data-load-ms", String(performance.now())); });</script>'
+    )
+    probe.write_text((folder / "index.html").read_text() + script)
+    try:
+        flags = ["--headless", "--no-sandbox", "--disable-gpu", "--dump-dom"]
+        dom = subprocess.run(
+            [chromium, *flags, probe.as_uri()], capture_output=True, text=True, timeout=120
+        ).stdout
+    finally:
+        probe.unlink()
+    found = re.search(r'data-load-ms="([\d.]+)"', dom)
+    return round(float(found.group(1)), 1) if found else None
 
 
 def _size(folder: Path) -> int:

@@ -137,7 +137,9 @@ class Camera:
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = pc[:, :2] / depth[:, None]
         xy_d = self._distort(xy)
-        valid = (depth > 1e-9) & (np.einsum("ij,ij->i", xy, xy) <= self._max_radius2)
+        valid = depth > 1e-9
+        if self.is_distorted:  # without distortion the radius is unlimited
+            valid &= np.einsum("ij,ij->i", xy, xy) <= self._max_radius2
         uv = np.einsum("ij,kj->ik", xy_d, self.K[:2, :2]) + self.K[:2, 2]
         uv[~valid] = np.nan
         return uv

@@ -197,7 +197,9 @@ def _chunk_zncc(points, normals, visibility, views, options) -> np.ndarray:
     # Only the entries of pairs that count are sampled (about 90% of them on paper-cg).
     depth = options.patch_size**2 * views[0].image.shape[2]
     patches = np.zeros((len(sight.point), depth), dtype=np.float32)
-    for c, rows in sight.by_camera(np.union1d(first, second)):
+    counted_entries = np.zeros(len(sight.point), dtype=bool)
+    counted_entries[first] = counted_entries[second] = True
+    for c, rows in sight.by_camera(np.flatnonzero(counted_entries)):
         index = sight.point[rows]
         uv = patch_pixels(cameras[c], points[index], frames[index], options.patch_size)
         patches[rows] = normalised_patches(views[c], uv)
@@ -339,11 +341,13 @@ def patch_pixels(cam: Camera, points: np.ndarray, frames: np.ndarray, size: int)
     border pixel.
     """
     half = (size - 1) / 2
+    centres = cam.to_camera(points)
+    reach = half * np.einsum("mkj,ij->mki", frames, cam.R)  # half the patch, camera axes
     ends = (
-        points[:, None, None, :]
-        + half * np.array([-1.0, 1.0])[None, None, :, None] * frames[:, :, None, :]
+        centres[:, None, None, :]
+        + np.array([-1.0, 1.0])[None, None, :, None] * reach[:, :, None, :]
     )
-    uv, _ = cam.project(np.concatenate([points, ends.reshape(-1, 3)]))
+    uv = cam.project_camera(np.concatenate([centres, ends.reshape(-1, 3)]))
     centre = uv[: len(points)]
     ends_uv = uv[len(points) :].reshape(len(points), 2, 2, 2)
     steps = (ends_uv[:, :, 1] - ends_uv[:, :, 0]) / (2 * half)  # (M, axis, uv)
