@@ -68,6 +68,7 @@ def main(argv: list[str]) -> None:
         results["synth"] = _synth(args, frames, capture)
         common = [str(capture), "--voxel", str(args.voxel), "--quiet", "--force"]
         out = root / f"run-{frames}"
+        shutil.rmtree(out, ignore_errors=True)  # a fresh run: nothing kept from an earlier one
         results["run"] = _timed(
             ["run", common[0], str(out), *common[1:]], "--workers", args.workers
         )

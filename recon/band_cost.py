@@ -169,23 +169,26 @@ def texture_information(
         window_px: window side, pixels.
     """
     total = np.zeros(len(points))
+    size = max(3, round(window_px))
     for c, view in enumerate(views):
         rows = np.flatnonzero(visibility[:, c])
         if rows.size == 0:
             continue
-        signal = np.maximum(_local_variance(view.image, window_px) - view.noise**2, 0.0)
         uv, _ = view.camera.project(points[rows])
         u = np.clip(np.rint(np.nan_to_num(uv[:, 0])), 0, view.camera.width - 1).astype(int)
         v = np.clip(np.rint(np.nan_to_num(uv[:, 1])), 0, view.camera.height - 1).astype(int)
-        s = signal[v, u]
+        # Only the part of the image around the points, with a window's margin: the same values.
+        u0, v0 = max(u.min() - size, 0), max(v.min() - size, 0)
+        crop = view.image[v0 : v.max() + size + 1, u0 : u.max() + size + 1]
+        s = np.maximum(_local_variance(crop, size) - view.noise**2, 0.0)[v - v0, u - u0]
         total[rows] += s / (s + view.noise**2)
     return total / np.maximum(visibility.sum(axis=1), 1)
 
 
-def _local_variance(image: np.ndarray, window_px: float) -> np.ndarray:
-    """``(H, W) float32``: variance of ``image`` ``(H, W, K)`` over a square window, the mean
-    over its channels."""
-    size = (max(3, round(window_px)),) * 2
+def _local_variance(image: np.ndarray, size: int) -> np.ndarray:
+    """``(H, W) float32``: variance of ``image`` ``(H, W, K)`` over a square window of
+    ``size`` pixels, the mean over its channels."""
+    size = (size, size)
     mean = cv2.boxFilter(image, -1, size)
     square = cv2.boxFilter(image * image, -1, size)
     variance = np.maximum(square - mean * mean, 0.0)

@@ -307,7 +307,7 @@ def estimate_noise(grey: np.ndarray) -> float:
     """
     response = cv2.filter2D(grey.astype(np.float32), -1, _LAPLACIAN)[1:-1, 1:-1]
     # The kernel's squared weights sum to 36: its response to white noise has std 6 sigma.
-    sigma = 1.4826 * float(np.median(np.abs(response))) / 6
+    sigma = 1.4826 * float(np.median(np.abs(response), overwrite_input=True)) / 6
     return max(sigma, _QUANTISATION_SIGMA)
 
 
