@@ -12,9 +12,9 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-SINGLE_THREADED = {
-    var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-}
+# As mvcap's own LocalCluster: single-threaded numpy and Open3D, no statistical profiler.
+WORKER_ENV = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+WORKER_ENV["DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED"] = "False"
 
 
 @contextmanager
@@ -24,7 +24,7 @@ def dask_cluster(workers: int):
     dask = Path(sys.executable).with_name("dask")
     with tempfile.TemporaryDirectory(prefix="bench-dask-") as tmp:
         file = Path(tmp) / "scheduler.json"
-        env = {**os.environ, **SINGLE_THREADED}
+        env = {**os.environ, **WORKER_ENV}
         quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         scheduler = subprocess.Popen(
             [

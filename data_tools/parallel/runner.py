@@ -54,10 +54,15 @@ def _on_dask(task, frames, args, workers, scheduler, name):
         cluster = local_cluster(workers or len(os.sched_getaffinity(0)))
         client = Client(cluster)
     try:
-        futures = [
-            client.submit(task, frame, *args, key=f"{name}-{frame}", pure=False) for frame in frames
-        ]
-        for future in as_completed(futures):
+        done = as_completed(
+            [
+                client.submit(task, frame, *args, key=f"{name}-{frame}", pure=False)
+                for frame in frames
+            ]
+        )
+        # as_completed lets go of each future it yields, and it is released once read, so that
+        # no worker keeps the results of a long run.
+        for future in done:
             try:
                 yield future.result()
             except KilledWorker:
@@ -65,6 +70,8 @@ def _on_dask(task, frames, args, workers, scheduler, name):
                     f"{future.key}: the Dask worker running it died, on every retry (out of "
                     "memory? give fewer --workers)"
                 ) from None
+            finally:
+                future.release()
     finally:
         client.close()
         if cluster is not None:
@@ -86,20 +93,25 @@ def process_memory() -> dict:
 
 def local_cluster(workers: int):
     """A LocalCluster of ``workers`` processes of one thread each."""
+    import dask
     from dask.distributed import LocalCluster
 
     # One frame per process and one thread per frame: numpy's and Open3D's own thread pools
     # would otherwise oversubscribe the cores the workers already fill.
-    threads = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-    return LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        # The scheduler serves HTTP in any case: a free port, as 8787 may be another cluster's.
-        dashboard_address=":0",
-        silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
-        env=threads,
-    )
+    env = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    # Dask's statistical profiler keeps a call tree per second of work, the last 1000 of
+    # them: a worker's memory grew 0.07 MB per frame with it (bench long_run). The workers
+    # take the configuration of the process that starts them.
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        return LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            # The scheduler serves HTTP in any case: a free port, as 8787 may be another cluster's.
+            dashboard_address=":0",
+            silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
+            env=env,
+        )
 
 
 def check_scheduler(scheduler: str) -> None:
