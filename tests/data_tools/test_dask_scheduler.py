@@ -109,3 +109,27 @@ def test_synth_on_the_scheduler_writes_the_in_process_capture(cluster, tmp_path)
     assert len([f for f in files if f.parts[0] == "images"]) == 9
     for name in files:
         assert (remote / name).read_bytes() == (local / name).read_bytes(), name
+
+
+def _worker_settings() -> tuple:
+    import dask
+
+    return dask.config.get("distributed.worker.profile.enabled"), os.environ["OMP_NUM_THREADS"]
+
+
+def test_local_workers_run_single_threaded_without_the_profiler():
+    """Dask's statistical profiler keeps call trees that grow a worker over a long run."""
+    from dask.distributed import Client
+
+    from data_tools.parallel.runner import local_cluster, run_frames
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        assert list(client.run(_worker_settings).values()) == [(False, "1")]
+        frames = [f"{i:06d}" for i in range(5)]
+        results = run_frames(str.upper, frames, scheduler=cluster.scheduler_address)
+        assert sorted(results) == frames
+        # Released as read: the scheduler forgets the tasks (asynchronously, so give it time).
+        deadline = time.monotonic() + 30
+        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)):
+            assert time.monotonic() < deadline, "the scheduler still holds the tasks"
+            time.sleep(0.1)
