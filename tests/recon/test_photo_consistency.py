@@ -9,15 +9,12 @@ import pytest
 from data_tools.synth.cameras import look_at
 from recon.errors import ReconError
 from recon.mesh import Mesh
+from recon.patches import Sightlines, camera_pairs, patch_pixels, tangent_frames
 from recon.photo_consistency import (
-    Sightlines,
     ZnccOptions,
-    camera_pairs,
     estimate_noise,
     mesh_photo_consistency,
     pair_weights,
-    patch_pixels,
-    tangent_frames,
     vertex_zncc,
 )
 
