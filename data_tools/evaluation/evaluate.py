@@ -124,11 +124,8 @@ def scene_notes(gt: Path | None, frames: list[str], skipped: dict) -> dict:
         skipped["scene"] = "no ground_truth/scene.json" if gt else "no --gt"
         return {}
     notes = read_json(path).get("notes", {})
-    return {
-        key: [f for f in frames if int(f) in set(value)]
-        for key, value in notes.items()
-        if key.endswith("_frames") and isinstance(value, list)
-    }
+    lists = {k: set(v) for k, v in notes.items() if k.endswith("_frames") and isinstance(v, list)}
+    return {key: [f for f in frames if int(f) in noted] for key, noted in lists.items()}
 
 
 def evaluate_tracks(out: Path, gt: Path | None, methods: list[str], skipped: dict) -> dict:

@@ -65,8 +65,9 @@ def make_bvh_scene(
     """The scene of clip frames ``start, start + step, ...`` (below ``stop``; None: the end).
 
     ``seed`` sets the textures and the camera jitter. ``notes`` holds the clip, its rig, the
-    capture's frame rate, the clip frame of each frame and, per frame id, the non-adjacent
-    bones closer than ``CONTACT_GAP`` (``contacts``; the frames with any: ``contact_frames``).
+    capture's frame rate, the clip frame of each frame (``clip_frame_numbers``) and, per frame
+    id, the non-adjacent bones closer than ``CONTACT_GAP`` (``contacts``; the frames with any:
+    ``contact_frames``).
     """
     clip = Path(clip)
     motion = read_mocap(clip)
@@ -90,7 +91,7 @@ def make_bvh_scene(
             "clip": clip.name,
             "rig": motion.rig.name,
             "fps": capture_fps(motion, step),
-            "clip_frames": frames,
+            "clip_frame_numbers": frames,  # not "*_frames": those name frames with a property
             "contact_gap_m": CONTACT_GAP,
             "contacts": contacts,
             "contact_frames": [t for t, f in zip(frames, frame_ids) if contacts[f]],

@@ -278,7 +278,7 @@ def test_frames_are_selected_by_start_stop_step_and_named_by_clip_frame(clips):
             clip_frames(239, *bad)
     scene = make_bvh_scene(clips / SHORT, 60, 67, 3, n_cameras=4, resolution=(160, 120))
     assert scene.frame_ids == ["000060", "000063", "000066"]
-    assert scene.notes["clip_frames"] == [60, 63, 66]
+    assert scene.notes["clip_frame_numbers"] == [60, 63, 66]
     assert scene.notes["fps"] == pytest.approx(20.0)
     assert scene.notes["clip"] == "006_14.bvh"
 
