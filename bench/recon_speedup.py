@@ -1,13 +1,15 @@
 """A frame's reconstruction, this tree against a baseline tree, in the same run: seconds per stage
 and accuracy against ground truth.
 
-    python -m bench recon_speedup --baseline DIR --capture NAME=DIR [--capture NAME=DIR ...]
-                                  [--frames SLICE] [--voxel 0.01] [--repeat 2]
+    python -m bench recon_speedup [--baseline DIR] [--capture NAME=DIR ...] [--frames SLICE]
+                                  [--voxel 0.01] [--repeat 3]
 
-``--baseline`` is a source tree of the version to compare with (for example
-``git worktree add --detach /tmp/mvcap-base f3cb920``; any tree with
-``data_tools.reconstruction.frame.reconstruct_frame``). Every frame of every capture (synthetic,
-with ``ground_truth/meshes``) is reconstructed by both trees ``--repeat`` times, each run in its
+``--baseline`` is a source tree of the version to compare with (any tree with
+``data_tools.reconstruction.frame.reconstruct_frame``; by default commit :data:`BASELINE`, the
+code before issue 15, exported with ``git archive`` into a temporary folder). ``--capture``
+defaults to paper-cg frames 6-8 and humanoid frames 0, 10 and 20 at 1024x768 with 15 cameras,
+rendered into a temporary folder. Every frame of every capture (synthetic, with
+``ground_truth/meshes``) is reconstructed by both trees ``--repeat`` times, each run in its
 own process, interleaved baseline, this tree, baseline, this tree, ... so that other load on a
 shared machine hits both alike; the seconds reported are the medians of each. Both versions'
 meshes are scored with this tree's `mvcap eval` measures (accuracy mean and 90th percentile,
@@ -38,23 +40,32 @@ TREE = Path(__file__).resolve().parents[1]
 WORKER = Path(__file__).with_name("_recon_frame.py")
 VERSIONS = ("baseline", "new")
 STAGES = ("load", "hull", "refine", "photo_consistency")
+BASELINE = "f3cb920"  # the commit before issue 15's changes
+SCENES = {"paper-cg": "6:9", "humanoid": "0:30:10"}  # the default captures' frames
 
 
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench recon_speedup")
-    parser.add_argument("--baseline", type=Path, required=True, help="source tree to compare")
-    parser.add_argument(
-        "--capture", action="append", required=True, help="NAME=DIR, a synthetic capture"
-    )
+    parser.add_argument("--baseline", type=Path, help=f"source tree to compare ({BASELINE})")
+    parser.add_argument("--capture", action="append", help="NAME=DIR, a synthetic capture")
     parser.add_argument("--frames", default=":", help="slice over each capture's frames")
     parser.add_argument("--voxel", type=float, default=0.01, help="metres (default 0.01)")
-    parser.add_argument("--repeat", type=int, default=2, help="runs of each version (2)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each version (3)")
     args = parser.parse_args(argv)
-    trees = {"baseline": args.baseline.resolve(), "new": TREE}
+    with tempfile.TemporaryDirectory(prefix="bench-speedup-inputs-") as tmp:
+        baseline = args.baseline or _exported(BASELINE, Path(tmp) / "baseline")
+        captures = args.capture or [_rendered(n, f, Path(tmp) / n) for n, f in SCENES.items()]
+        results = compare({"baseline": baseline.resolve(), "new": TREE}, captures, args)
+    print(json.dumps(results["summary"], indent=1))
+    print(f"saved {save('recon_speedup', results)}")
+
+
+def compare(trees: dict, captures: list[str], args) -> dict:
+    """Every frame of every ``NAME=DIR`` capture by both trees; rows and a summary."""
     results = {"voxel": args.voxel, "repeat": args.repeat, "baseline": str(trees["baseline"])}
     results["load_average_start"] = [round(x, 2) for x in os.getloadavg()]
     rows = []
-    for spec in args.capture:
+    for spec in captures:
         name, _, folder = spec.partition("=")
         capture = load_capture(Path(folder))
         for frame in select(capture.frames, args.frames):
@@ -63,8 +74,24 @@ def main(argv: list[str]) -> None:
     results["frames"] = rows
     results["summary"] = _summary(rows)
     results["load_average_end"] = [round(x, 2) for x in os.getloadavg()]
-    print(json.dumps(results["summary"], indent=1))
-    print(f"saved {save('recon_speedup', results)}")
+    return results
+
+
+def _exported(commit: str, folder: Path) -> Path:
+    """This repository's ``commit`` as a source tree in ``folder``."""
+    folder.mkdir(parents=True)
+    archive = subprocess.run(
+        ["git", "-C", str(TREE), "archive", commit], check=True, capture_output=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(folder)], input=archive, check=True)
+    return folder
+
+
+def _rendered(scene: str, frames: str, folder: Path) -> str:
+    """``NAME=DIR`` of ``scene``'s ``frames`` rendered at 1024x768 with 15 cameras."""
+    command = [sys.executable, "-m", "data_tools.cli", "synth", scene, str(folder)]
+    subprocess.run([*command, "--frames", frames, "--quiet"], check=True, cwd=TREE)
+    return f"{scene}={folder}"
 
 
 def _frame(scene: str, root: Path, frame: str, trees: dict, voxel: float, repeat: int) -> dict:
