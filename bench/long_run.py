@@ -258,7 +258,8 @@ def _figure(out: Path, results: dict, path: Path) -> None:
     memory.plot(
         frames[: len(curves["driver_rss_mib"])],
         curves["driver_rss_mib"],
-        lw=1,
+        lw=2,
+        zorder=3,
         label="driver after the tracked frame",
     )
     memory.set_ylabel("resident memory (MiB)")
