@@ -9,7 +9,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from data_tools.capture.timing import DEFAULT_FPS, read_fps
 from data_tools.errors import CaptureError
+from data_tools.files.images import read_image
 from data_tools.files.skeleton import read_skeleton
 from recon.calibration import read_colmap, read_easymocap
 from recon.calibration.common import image_size
@@ -32,6 +34,8 @@ class Capture:
         frames: frame ids (zero-padded integers as strings), in time order.
         calibration_source: ``"colmap"`` or ``"easymocap"``.
         skeleton: the skeleton at the first frame, or ``None`` without ``skeleton.json``.
+        declared_fps: frame numbers per second from ``capture.json``, ``None`` without one
+            (:mod:`data_tools.capture.timing`); :attr:`fps` gives the rate to use.
     """
 
     root: Path
@@ -41,6 +45,12 @@ class Capture:
     skeleton: Skeleton | None
     image_paths: dict[str, dict[str, Path]]
     mask_paths: dict[str, dict[str, Path]] | None
+    declared_fps: float | None = None
+
+    @property
+    def fps(self) -> float:
+        """Frame numbers per second: the declared rate, else the default 25."""
+        return DEFAULT_FPS if self.declared_fps is None else self.declared_fps
 
     @property
     def camera_names(self) -> list[str]:
@@ -64,18 +74,22 @@ class Capture:
     def image(self, camera: str, frame: str) -> np.ndarray:
         """``(H, W, 3) uint8`` RGB image of ``camera`` at ``frame``."""
         path = self._path(self.image_paths, camera, frame)
-        image = _imread(path, cv2.IMREAD_COLOR)
+        image = read_image(path)
         self._check_size(path, camera, image)
         return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
 
     def mask(self, camera: str, frame: str) -> np.ndarray:
         """``(H, W) bool`` foreground mask (pixel value > 127)."""
+        return self.mask_levels(camera, frame) > 127
+
+    def mask_levels(self, camera: str, frame: str) -> np.ndarray:
+        """``(H, W) uint8`` grey levels of the mask file, as stored."""
         if self.mask_paths is None:
             raise CaptureError(f"{self.root}: the capture has no masks/ (run `mvcap ingest`)")
         path = self._path(self.mask_paths, camera, frame)
-        mask = _imread(path, cv2.IMREAD_GRAYSCALE)
+        mask = read_image(path, grey=True)
         self._check_size(path, camera, mask)
-        return mask > 127
+        return mask
 
     def _path(self, table: dict, camera: str, frame: str) -> Path:
         try:
@@ -114,7 +128,10 @@ def load_capture(root: Path) -> Capture:
         for frame in (frames[0], frames[-1]):
             _check_header(image_paths[cam.name][frame], cam)
     skeleton = read_skeleton(root / "skeleton.json") if (root / "skeleton.json").exists() else None
-    return Capture(root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths)
+    fps = read_fps(root)
+    return Capture(
+        root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths, fps
+    )
 
 
 def load_calibration(
@@ -200,14 +217,6 @@ def _check_header(path: Path, cam: Camera) -> None:
             f"{path}: image is {size[0]}x{size[1]} but camera {cam.name!r} is calibrated for "
             f"{cam.width}x{cam.height}"
         )
-
-
-def _imread(path: Path, flags: int) -> np.ndarray:
-    data = np.fromfile(path, dtype=np.uint8) if path.is_file() else None
-    image = cv2.imdecode(data, flags) if data is not None and data.size else None
-    if image is None:
-        raise CaptureError(f"{path}: unreadable or truncated image")
-    return image
 
 
 def _listing(items: list[str]) -> str:

@@ -7,11 +7,13 @@ from pathlib import Path
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.workers import add_worker_flags, execution
 
+HELP = "reconstruct a mesh per frame (visual hull, refinement, ZNCC)"
+
 
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "recon",
-        help="reconstruct a mesh per frame (visual hull, refinement, ZNCC)",
+        help=HELP,
         description="Reconstruct every selected frame of CAPTURE into OUT/meshes/<frame>.ply "
         "(vertex normals, zncc, n_views) with <frame>.vis.npz (camera names and the vertex x "
         "camera visibility) and <frame>.json (timings). Frames already complete in OUT are "
@@ -44,7 +46,8 @@ def run(args) -> int:
         if outcome.status == "kept":
             say(f"{where} already complete")
         elif outcome.status == "done":
-            say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s")
+            note = f" ({outcome.reason})" if outcome.reason else ""
+            say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s{note}")
 
     outcomes = reconstruct_capture(args.capture, args.out, args.frames, options, how, progress)
     skipped = [o for o in outcomes if o.status == "skipped"]

@@ -9,6 +9,8 @@ from pathlib import Path
 from data_tools.commands.workers import add_worker_flags, execution
 from data_tools.synth.registry import SCENES
 
+HELP = "render a synthetic capture with ground truth"
+
 
 def add_parser(subparsers) -> None:
     common = argparse.ArgumentParser(add_help=False)
@@ -21,7 +23,7 @@ def add_parser(subparsers) -> None:
     add_worker_flags(common, default="1", what="synth")
     p = subparsers.add_parser(
         "synth",
-        help="render a synthetic capture with ground truth",
+        help=HELP,
         description="Render a synthetic capture (images, exact masks, COLMAP calibration, "
         "skeleton.json, ground_truth/) headless with Open3D ray casting.",
     )

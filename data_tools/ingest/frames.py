@@ -9,8 +9,10 @@ import cv2
 import numpy as np
 
 from data_tools.capture.load import IMAGE_SUFFIXES, load_calibration, load_capture
+from data_tools.capture.timing import CAPTURE_INFO, write_fps
 from data_tools.errors import CaptureError
-from data_tools.files.images import write_image
+from data_tools.files.atomic import remove_temporaries
+from data_tools.files.images import read_image, write_image
 from data_tools.ingest.background import (
     Background,
     align_background,
@@ -23,6 +25,7 @@ from data_tools.ingest.sources import (
     PLATE_SUFFIXES,
     CameraSource,
     camera_sources,
+    check_in_step,
     common_frames,
     find_background,
 )
@@ -65,6 +68,9 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
     images it has.
     """
     root = Path(root)
+    for name in ("images", "masks"):
+        for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:
+            remove_temporaries(folder)
     if (root / "videos").is_dir():
         return _ingest_videos(root, options, log)
     if (root / "images").is_dir():
@@ -75,6 +81,7 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
 def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport]:
     cameras, _ = load_calibration(root, _video_sizes(root))
     sources = camera_sources(root, [c.name for c in cameras], options.offsets)
+    check_in_step(sources, options.stop)
     for cam, source in zip(cameras, sources):
         video = source.video
         if (video.width, video.height) != (cam.width, cam.height):
@@ -87,6 +94,7 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         f"ingest: {len(sources)} cameras, frames {frames.start}..{frames.stop - 1} step "
         f"{frames.step} ({len(frames)} frames)"
     )
+    _declare_rate(root, sources, log)
     backgrounds, shifts = zip(*(_aligned_background(source, frames) for source in sources))
     for source, (dx, dy) in zip(sources, shifts):
         log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
@@ -101,6 +109,21 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         CameraReport(s.name, len(todo), len(frames) - len(todo), tuple(shift), n)
         for s, shift, n in zip(sources, shifts, noise)
     ]
+
+
+def _declare_rate(root: Path, sources: list[CameraSource], log) -> None:
+    """capture.json's frame rate from the videos' containers (frame ids are video frame
+    numbers, so a --stride spaces them and needs no correction here)."""
+    rates = np.array([s.video.fps for s in sources])
+    if not np.all(np.isfinite(rates) & (rates > 0)):
+        log("ingest: a video declares no frame rate: capture.json not written (25 fps assumed)")
+        return
+    fps = float(np.median(rates))
+    if np.ptp(rates) > 0.01 * fps:
+        listed = ", ".join(f"{s.name} {s.video.fps:g}" for s in sources)
+        log(f"ingest: the videos' frame rates differ ({listed}): {fps:g} fps declared")
+    write_fps(root, fps)
+    log(f"ingest: {fps:g} frames per second ({root / CAPTURE_INFO})")
 
 
 def _aligned_background(source: CameraSource, frames: range) -> tuple[Background, np.ndarray]:
@@ -158,9 +181,7 @@ def load_background(camera: str, path: Path | None) -> Background:
             "one (or put your own masks in masks/)"
         )
     if path.suffix.lower() in PLATE_SUFFIXES:
-        plate = cv2.imread(str(path), cv2.IMREAD_COLOR)
-        if plate is None:
-            raise CaptureError(f"{path}: unreadable background plate")
+        plate = read_image(path, what="unreadable background plate")
         return background_from_plate(cv2.cvtColor(plate, cv2.COLOR_BGR2RGB))
     n = video_info(path).n_frames
     picks = np.unique(np.linspace(0, n - 1, min(n, _PLATE_SAMPLES)).astype(int))

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from data_tools.capture.timing import write_fps
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import write_skeleton
@@ -30,6 +31,8 @@ class SynthScene:
         non_adjacent: bone pairs whose gap is reported per frame (contact between body parts
             that are not joined).
         notes: what the scene is designed to show (e.g. the frames meant to be in contact).
+        fps: frame numbers per second, declared in the capture's capture.json (``None``: the
+            scene has no time base and declares none).
     """
 
     name: str
@@ -39,6 +42,7 @@ class SynthScene:
     frame_ids: list[str]
     non_adjacent: list[tuple[int, int]]
     notes: dict = field(default_factory=dict)
+    fps: float | None = None
 
     def select(self, frames: slice) -> SynthScene:
         return SynthScene(
@@ -49,6 +53,7 @@ class SynthScene:
             self.frame_ids[frames],
             self.non_adjacent,
             self.notes,
+            self.fps,
         )
 
 
@@ -101,6 +106,8 @@ def write_scene(
     for sub in ("calibration", "ground_truth/meshes"):
         (out / sub).mkdir(parents=True, exist_ok=True)
     write_colmap_text(scene.cameras, out / "calibration")
+    if scene.fps is not None:
+        write_fps(out, scene.fps)
     args = (scene, uuid.uuid4().hex, out, seed, lighting, mesh_edge)
     by_frame = {}
     for stats in run_frames(_render_frame, scene.frame_ids, args, workers, scheduler, "synth"):

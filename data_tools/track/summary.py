@@ -32,7 +32,8 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"time         median {np.median(seconds):.2f} s per frame",
         f"suspect      {_listed(suspect)}",
         f"missing      {carried}",
-        f"written      {out / 'track.json'}, {out / 'motion.bvh'}, {out / 'model'}/",
+        f"written      {out / 'track.json'}, {out / 'model'}/",
+        f"motion       {out / 'motion.bvh'}, {out / 'motion.glb'}, {out / 'joints.c3d'}",
     ]
     return "\n".join(lines)
 

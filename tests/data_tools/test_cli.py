@@ -1,3 +1,7 @@
+import os
+import re
+import resource
+import signal
 import subprocess
 import sys
 
@@ -82,3 +86,93 @@ def test_synth_frames_do_not_depend_on_which_others_are_rendered(tmp_path):
             assert a == (tmp_path / "b" / kind / cam / "000006.png").read_bytes()
     five = (tmp_path / "a" / "images" / "cam00" / "000005.png").read_bytes()
     assert five != (tmp_path / "a" / "images" / "cam00" / "000006.png").read_bytes()
+
+
+_IMPORTS_AFTER_HELP = """
+import sys
+from data_tools.cli import main
+try:
+    main(sys.argv[1:])
+except SystemExit:
+    pass
+print(" ".join(sorted(sys.modules)))
+"""
+
+
+@pytest.mark.parametrize(
+    "args, heavy",
+    [
+        (["--help"], ("numpy", "open3d", "scipy", "cv2", "matplotlib")),
+        (["--version"], ("numpy", "open3d", "scipy")),
+        (["report", "--help"], ("numpy", "open3d", "matplotlib")),
+        (["view", "--help"], ("numpy", "open3d", "rerun")),
+        (["recon", "--help"], ("open3d", "scipy", "maxflow", "matplotlib")),
+        (["track", "--help"], ("open3d", "scipy.spatial", "matplotlib")),
+        (["run", "--help"], ("open3d", "scipy.spatial", "matplotlib", "dask")),
+        (["eval", "--help"], ("open3d", "scipy.stats", "matplotlib")),
+    ],
+)
+def test_help_loads_no_stage(args, heavy):
+    """`mvcap --help` and `mvcap CMD --help` import only what the flags' defaults need: the
+    start-up time (bench/cli_startup.py) follows from what is imported."""
+    code = _IMPORTS_AFTER_HELP
+    result = subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=120
+    )
+    loaded = set(result.stdout.split())
+    assert loaded, result.stderr
+    assert not [name for name in heavy if name in loaded]
+
+
+def test_version_names_the_distribution():
+    result = _run("--version")
+    assert result.returncode == 0 and result.stdout.startswith("mvcap ")
+
+
+# ---------------------------------------------------------------- the process (issue 16, item 9)
+def test_a_reader_that_stops_early_ends_the_command_quietly(paper_cg_small):
+    """`mvcap info CAP | head -0`: the pipe is closed before mvcap writes; like any Unix tool it
+    exits quietly with the status SIGPIPE gives (141), no "error: Broken pipe"."""
+    read, write = os.pipe()
+    os.close(read)
+    try:
+        result = subprocess.run(
+            [*MVCAP, "info", str(paper_cg_small)], stdout=write, stderr=subprocess.PIPE, timeout=300
+        )
+    finally:
+        os.close(write)
+    assert result.returncode == 128 + signal.SIGPIPE
+    assert result.stderr == b""
+
+
+def _limit_file_size(limit: int):
+    return lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+
+@pytest.mark.parametrize("command", ["synth", "run"])
+def test_a_write_that_fails_names_its_file(command, tmp_path):
+    """A file-size limit (``ulimit -f``) makes writes fail as a full disk does, after the file
+    is opened; the error line names the file (synth: an image; run: a frame's PLY, written by
+    recon's own writer), and no temporary is left."""
+    cap = tmp_path / "cap"
+    small = ["--resolution", "64x48", "--cameras", "3", "--frames", "0", "--quiet"]
+    if command == "run":
+        assert main(["synth", "paper-cg", str(cap), *small]) == 0
+    argv = {
+        "synth": ["synth", "paper-cg", cap, *small],
+        "run": ["run", cap, tmp_path / "out", "--workers", "1", "--voxel", "0.05", "--quiet"],
+    }[command]
+    result = subprocess.run(
+        [*MVCAP, *map(str, argv)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        preexec_fn=_limit_file_size(4096),
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1 and len(lines) == 1, result.stderr
+    named = rf"mvcap {command}: error: {re.escape(str(tmp_path))}/\S+: File too large$"
+    assert re.match(named, lines[0]), lines[0]
+    assert [p for p in tmp_path.rglob("*") if ".tmp" in p.name or ".partial-" in p.name] == []
+    if command == "synth":
+        assert sorted(p.name for p in tmp_path.iterdir()) == []

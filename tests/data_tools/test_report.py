@@ -301,3 +301,21 @@ def test_timings_of_a_long_run_are_bars_of_frame_means(tmp_path, monkeypatch):
     sizes = np.array([len(g) for g in np.array_split(np.arange(1000), timings.MAX_BARS)])
     np.testing.assert_allclose((heights * sizes).sum(axis=1), seconds.sum(axis=1))
     assert np.all(widths > 1)
+
+
+def test_a_camera_named_with_a_dollar_sign_is_drawn_as_given(tmp_path, capfd):
+    """Matplotlib reads the text between two "$" as mathtext: "cam$_$1" is no formula, and used
+    to end the report in an internal error (issue 16, item 6). Names are now drawn as written."""
+    cap, out = tmp_path / "cap", tmp_path / "out"
+    args = ["synth", "paper-cg", str(cap), "--frames", "0:1", "--cameras", "3"]
+    assert main([*args, "--resolution", "96x72", "--quiet"]) == 0
+    images = cap / "calibration" / "images.txt"
+    images.write_text(images.read_text().replace(" cam01", " cam$_$1"))
+    for folder in ("images", "masks"):
+        (cap / folder / "cam01").rename(cap / folder / "cam$_$1")
+    argv = ["recon", str(cap), str(out), "--no-refine", "--voxel", "0.05", "--quiet"]
+    assert main(argv) == 0
+    capfd.readouterr()
+    assert main(["report", str(out), "--capture", str(cap)]) == 0
+    assert capfd.readouterr().err == ""
+    assert "camera_layout.png" in assert_self_contained(out)

@@ -9,11 +9,19 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
+import psutil
 import pytest
 
+from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
 from data_tools.files.toml import dumps, read_toml
+from data_tools.pipeline.record import update_state
+from data_tools.reconstruction.files import frame_complete
+from data_tools.reconstruction.options import ReconOptions
+from data_tools.reconstruction.provenance import frame_inputs
+from recon.visual_hull import HullOptions
 
 # Six frames at 3 cm: about half a second each, long enough to kill a run between frames.
 RUN = ["--voxel", "0.03", "--quiet"]
@@ -113,7 +121,9 @@ def test_broken_frames_are_redone(reference, capture, tmp_path, capsys):
     assert_same_results(out, reference)
 
 
-def test_changed_mesh_reruns_tracking(reference, capture, tmp_path, capsys):
+def test_a_frame_made_with_other_options_is_redone(reference, capture, tmp_path, capsys):
+    """A frame's files copied from a run at another voxel are not kept: its record names other
+    inputs (issue 16, item 3a)."""
     out = tmp_path / "out"
     shutil.copytree(reference, out)
     other = tmp_path / "other"
@@ -125,7 +135,113 @@ def test_changed_mesh_reruns_tracking(reference, capture, tmp_path, capsys):
     capsys.readouterr()
     assert main(["run", str(capture), str(out), "--workers", "1", *RUN]) == 0
     said = capsys.readouterr().out
-    assert "0 reconstructed, 6 kept" in said and "tracked      6 frames" in said
+    assert "1 reconstructed, 5 kept" in said and "track        kept" in said
+    assert_same_results(out, reference)
+
+
+def _moved(capture: Path, reference: Path, tmp_path: Path) -> tuple[Path, Path]:
+    """Copies of the capture and of its run, the run's record pointed at the copy."""
+    cap, out = tmp_path / "cap", tmp_path / "out"
+    shutil.copytree(capture, cap)
+    shutil.copytree(reference, out)
+    update_state(out, capture=str(cap.resolve()))
+    return cap, out
+
+
+def test_changed_masks_or_images_redo_their_frames_and_tracking(
+    reference, capture, tmp_path, capsys
+):
+    """Editing the capture after a run: the frames whose masks or images changed are redone
+    (item 3d), and the tracking with them, the others kept byte for byte."""
+    cap, out = _moved(capture, reference, tmp_path)
+    mask = cap / "masks" / "cam02" / "000007.png"
+    levels = cv2.imread(str(mask), cv2.IMREAD_GRAYSCALE)
+    levels[:, : levels.shape[1] // 2] = 0
+    cv2.imwrite(str(mask), levels)
+    image = cap / "images" / "cam04" / "000009.png"
+    cv2.imwrite(str(image), 255 - cv2.imread(str(image)))
+    kept = {f: (out / "meshes" / f"{f}.ply").read_bytes() for f in ("000004", "000008")}
+    capsys.readouterr()
+    assert main(["run", str(cap), str(out), "--workers", "1", *RUN]) == 0
+    said = capsys.readouterr().out
+    assert "2 reconstructed, 4 kept" in said and "tracked      6 frames" in said
+    redone = (out / "meshes" / "000007.ply").read_bytes()
+    assert redone != (reference / "meshes" / "000007.ply").read_bytes()
+    assert kept == {f: (out / "meshes" / f"{f}.ply").read_bytes() for f in kept}
+    assert main(["run", str(cap), str(out), "--workers", "1", *RUN]) == 0
+    assert "0 reconstructed, 6 kept" in capsys.readouterr().out
+
+
+def test_tracking_by_another_method_is_not_kept(reference, capture, tmp_path, capsys):
+    """`track --method icp --force` into a run's OUT, then `run`: refused, as the [track] table
+    differs; with --force the tracking is redone with the run's method (item 3b). A hand-edited
+    motion.bvh is not kept either (its digest is in run.json)."""
+    out = tmp_path / "out"
+    shutil.copytree(reference, out)
+    assert main(["track", str(capture), str(out), "--method", "icp", "--force", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["run", str(capture), str(out), "--workers", "1", *RUN]) == 1
+    assert "track.tracker.method: 'icp' before, 'full' now" in capsys.readouterr().err
+    assert main(["run", str(capture), str(out), "--workers", "1", "--force", *RUN]) == 0
+    assert "tracked      6 frames" in capsys.readouterr().out
+    assert read_json(out / "track.json")["tracker"]["method"] == "full"
+    with (out / "motion.bvh").open("a") as fh:
+        fh.write("\n")
+    assert main(["run", str(capture), str(out), "--workers", "1", *RUN]) == 0
+    assert "tracked      6 frames" in capsys.readouterr().out
+    assert_same_results(out, reference)
+
+
+def test_meshes_behind_a_symbolic_link_are_replaced_through_it(
+    reference, capture, tmp_path, capsys
+):
+    """OUT/meshes a link to another disk: another configuration with --force deletes the
+    frames through the link (not silently nothing, item 3c) and keeps the user's own files."""
+    out, elsewhere = tmp_path / "out", tmp_path / "disk" / "meshes"
+    shutil.copytree(reference, out)
+    elsewhere.parent.mkdir()
+    shutil.move(out / "meshes", elsewhere)
+    (out / "meshes").symlink_to(elsewhere)
+    (elsewhere / "notes.txt").write_text("mine")
+    argv = ["run", str(capture), str(out), "--workers", "1", "--voxel", "0.04", "--force"]
+    capsys.readouterr()
+    assert main([*argv, "--quiet"]) == 0
+    assert "6 reconstructed, 0 kept" in capsys.readouterr().out
+    assert (out / "meshes").is_symlink() and (elsewhere / "notes.txt").read_text() == "mine"
+    assert {read_json(p)["voxel"] for p in elsewhere.glob("0*.json")} == {0.04}
+
+
+def _workers(pid: int) -> list:
+    """The Dask worker processes a run has spawned (multiprocessing's spawn_main)."""
+    children = psutil.Process(pid).children(recursive=True)
+    return [c for c in children if "spawn_main" in " ".join(c.cmdline())]
+
+
+def test_ctrl_c_on_a_local_cluster_is_one_line(capture, tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group) once two Dask workers run: only mvcap's
+    own line, not each worker's traceback (item 9)."""
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "data_tools.cli", "run", str(capture), str(out)]
+    run = subprocess.Popen(
+        [*argv, "--workers", "2", *RUN],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(_workers(run.pid)) < 2 and time.monotonic() < deadline:
+            assert run.poll() is None, "the run ended before it could be interrupted"
+            time.sleep(0.05)
+        time.sleep(1.0)  # the workers are importing or running their first frame
+        os.killpg(run.pid, signal.SIGINT)
+        err = run.communicate(timeout=120)[1]
+    finally:
+        if run.poll() is None:
+            os.killpg(run.pid, signal.SIGKILL)
+    assert run.returncode == 130
+    assert err == "mvcap run: interrupted\n"
 
 
 def test_invalid_track_output_reruns_tracking_only(reference, capture, tmp_path, capsys):
@@ -164,7 +280,7 @@ def test_forced_recon_change_redoes_every_frame(reference, capture, tmp_path):
     assert read_toml(out / "config.toml")["recon"]["hull"]["voxel"] == 0.05
 
 
-def test_config_file_with_flags_over_it(capture, tmp_path):
+def test_config_file_with_flags_over_it(capture, tmp_path, capsys):
     config = tmp_path / "run.toml"
     tables = {
         "run": {"frames": ":2"},
@@ -181,13 +297,35 @@ def test_config_file_with_flags_over_it(capture, tmp_path):
     assert saved["track"]["fps"] == 50.0 and saved["track"]["tracker"]["method"] == "rho_c"
     assert read_json(out / "meshes" / "000004.json")["voxel"] == 0.04
     assert sorted(p.name for p in (out / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
-    # The saved file is itself a valid --config, and gives the same configuration.
-    assert (
-        main(["run", str(capture), str(out), "--config", str(out / "config.toml"), "--quiet"]) == 0
-    )
+    # The saved file is itself a valid --config, and gives the same configuration: here it
+    # redoes nothing, and a new OUT made from it alone records the same tables and meshes.
+    saved_file = str(out / "config.toml")
+    meshes = snapshot(out / "meshes")
+    capsys.readouterr()
+    again_argv = ["--config", saved_file, "--workers", "1", "--quiet"]
+    assert main(["run", str(capture), str(out), *again_argv]) == 0
+    said = capsys.readouterr().out
+    assert "0 reconstructed, 2 kept" in said and "track        kept" in said
+    assert snapshot(out / "meshes") == meshes
+    again = tmp_path / "again"
+    assert main(["run", str(capture), str(again), *again_argv]) == 0
+    assert read_toml(again / "config.toml") == saved
+    assert read_json(again / "meshes" / "000004.json")["voxel"] == 0.04
+    assert sorted(p.name for p in (again / "meshes").glob("*.ply")) == ["000004.ply", "000005.ply"]
 
 
-def test_sigkill_mid_run_then_rerun_gives_the_uninterrupted_result(capture, reference, tmp_path):
+def frame_files(out: Path, frame: str) -> dict[str, tuple[int, int, str]]:
+    """The files of one frame in OUT/meshes: ``{name: (inode, mtime_ns, sha256)}``."""
+    files = sorted((out / "meshes").glob(f"{frame}.*"))
+    return {
+        p.name: (p.stat().st_ino, p.stat().st_mtime_ns, hashlib.sha256(p.read_bytes()).hexdigest())
+        for p in files
+    }
+
+
+def test_sigkill_mid_run_then_rerun_keeps_finished_frames_and_gives_the_same_result(
+    capture, reference, tmp_path, capsys
+):
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "data_tools.cli", "run", str(capture), str(out)]
     argv += ["--workers", "1", *RUN]
@@ -204,7 +342,22 @@ def test_sigkill_mid_run_then_rerun_gives_the_uninterrupted_result(capture, refe
         run.wait()
     assert run.returncode == -signal.SIGKILL
     assert len(list((out / "meshes").glob("*.ply"))) < 6 and not (out / "track.json").exists()
+    frames = [f"{f:06d}" for f in range(4, 10)]
+    loaded = load_capture(capture)
+    options = ReconOptions(hull=HullOptions(voxel=0.03))
+    finished = {
+        f: frame_files(out, f)
+        for f in frames
+        if frame_complete(out, f, frame_inputs(loaded, f, options))
+    }
+    assert 1 <= len(finished) < 6, finished
+    capsys.readouterr()
     assert main(["run", str(capture), str(out), "--workers", "2", *RUN]) == 0
+    said = capsys.readouterr().out
+    kept = len(finished)
+    assert f"{6 - kept} reconstructed, {kept} kept" in said
+    # The frames finished before the kill were reused as they were: same files, not rewritten.
+    assert {f: frame_files(out, f) for f in finished} == finished
     assert_same_results(out, reference)
 
 
