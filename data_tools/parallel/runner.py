@@ -87,11 +87,14 @@ def process_memory() -> dict:
     records about the worker that ran it."""
     import psutil
 
+    rss = round(psutil.Process().memory_info().rss / 2**20, 1)
+    # Linux updates the high-water mark lazily: it may lag the resident size just read.
+    peak = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
     return {
         "host": socket.gethostname(),
         "pid": os.getpid(),
-        "rss_mib": round(psutil.Process().memory_info().rss / 2**20, 1),
-        "peak_rss_mib": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        "rss_mib": rss,
+        "peak_rss_mib": max(peak, rss),
     }
 
 

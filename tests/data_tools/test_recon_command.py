@@ -8,6 +8,7 @@ import pytest
 
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
+from data_tools.reconstruction.files import frame_record
 from data_tools.synth.paper_cg import make_paper_cg
 from recon.mesh_io import read_ply
 
@@ -51,12 +52,11 @@ def test_writes_meshes_with_zncc_and_visibility(small, tmp_path):
         assert np.linalg.norm(mesh.normals, axis=1).min() > 0.99
         # The hull lies on or just outside the true surface at these open frames.
         distance = scene.body.signed_distance(mesh.vertices, scene.poses[t])
-        record = read_json(out / "meshes" / f"{frame}.json")
-        voxel = record["voxel"]
-        assert distance.min() > -voxel and np.median(distance) < 2 * voxel
-        process = record["process"]  # this process made it (--workers 1)
-        assert process["pid"] == os.getpid()
-        assert 0 < process["rss_mib"] <= process["peak_rss_mib"]
+        record = frame_record(out / "meshes", frame)  # checked against its schema
+        assert distance.min() > -record.voxel and np.median(distance) < 2 * record.voxel
+        process = record.process  # this process made it (--workers 1)
+        assert process.pid == os.getpid()
+        assert 0 < process.rss_mib <= process.peak_rss_mib
         assert np.median(zncc[n_views >= 2]) > 0.5
 
 
