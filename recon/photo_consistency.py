@@ -3,9 +3,12 @@
 For each point, a square grid of ``patch_size`` x ``patch_size`` samples on its tangent plane,
 spaced by the pixel footprint of the finest camera that sees it, is projected into every camera
 that sees the point (lens distortion included: the original images are sampled at the distorted
-projections) and sampled bilinearly. The patches are made zero-mean and unit-norm, so the dot
-product of two of them is their ZNCC; a point's ZNCC is the weighted mean over the pairs of
-cameras that see it, and -1 where fewer than two cameras see it.
+projections; the projection is linearised across the patch, :func:`recon.patches.patch_pixels`)
+and sampled bilinearly. The patches are made zero-mean and unit-norm, so the dot product of two
+of them is their ZNCC; a point's ZNCC is the weighted mean over the pairs of cameras that see
+it, and -1 where fewer than two cameras see it. The work is sparse (:mod:`recon.patches`):
+patches only for the cameras that see a point, products only for the camera pairs that count
+(:func:`pair_weights`), a few of the C^2 of each point.
 
 Where the paper averages all pairs equally, we weight them (``ZnccOptions``, measured in
 docs/reconstruction.md): pairs of cameras more than 45 degrees apart are left out where closer pairs
@@ -35,10 +38,12 @@ import numpy as np
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
+from recon.patches import Sightlines, camera_pairs, normalised_patches, patch_pixels, tangent_frames
 from recon.visibility import VisibilityOptions, visibility
 
 _MAX_CHUNK = 32767  # cv2.remap maps have fewer rows than SHRT_MAX
-_PAIR_ENTRIES = 1 << 21  # (point, camera, camera) entries per chunk: 16 MiB per float64 array
+_SEEN_ENTRIES = 1 << 17  # (point, camera) entries per chunk: 25 MiB of 7x7 float32 patches
+_PAIR_SLICE = 1 << 16  # camera pairs per dot-product batch
 _QUANTISATION_SIGMA = 1 / (255 * np.sqrt(12))  # noise of 8-bit rounding, in [0, 1] units
 _LAPLACIAN = np.array([[1, -2, 1], [-2, 4, -2], [1, -2, 1]], dtype=np.float32)
 
@@ -79,6 +84,11 @@ class ZnccOptions:
                 f"{_MAX_CHUNK}, got {self.patch_size}, {self.spacing_px}, {self.chunk}"
             )
 
+    @property
+    def view_key(self) -> tuple:
+        """What :func:`prepare_views` depends on: options with the same key share views."""
+        return (self.colour, self.noise_sigma)
+
 
 @dataclass(frozen=True, eq=False)
 class View:
@@ -111,14 +121,17 @@ def mesh_photo_consistency(
     images: Sequence[np.ndarray],
     visibility_options: VisibilityOptions | None = None,
     options: ZnccOptions = ZnccOptions(),
+    views: Sequence[View] | None = None,
 ) -> PhotoConsistency:
     """Visibility (occluded by ``mesh`` itself) and ZNCC of every vertex of ``mesh``.
 
-    ``mesh`` needs vertex normals; ``images`` are the cameras' ``(H, W[, 3])`` images;
+    ``mesh`` needs vertex normals; ``images`` are the cameras' ``(H, W[, 3])`` images, or
+    ``views`` the same already prepared for ``options`` (:func:`prepare_views`);
     ``visibility_options`` defaults to ``VisibilityOptions()``.
     """
     vis = visibility(mesh, cameras, visibility_options or VisibilityOptions())
-    zncc = vertex_zncc(mesh.vertices, mesh.normals, vis, cameras, images, options)
+    views = views if views is not None else prepare_views(cameras, images, options)
+    zncc = views_zncc(mesh.vertices, mesh.normals, vis, views, options)
     return PhotoConsistency(zncc, vis.sum(axis=1).astype(np.int32), vis)
 
 
@@ -164,8 +177,8 @@ def views_zncc(
         )
     zncc = np.full(len(points), -1.0)
     seen = np.flatnonzero(visibility.sum(axis=1) >= 2)
-    # The pair matrices are (chunk, C, C): fewer points per chunk for large rigs.
-    chunk = max(1, min(options.chunk, _PAIR_ENTRIES // len(views) ** 2))
+    # Fewer points per chunk for large rigs: the patches are (seen pairs, samples).
+    chunk = max(1, min(options.chunk, _SEEN_ENTRIES // len(views)))
     for start in range(0, len(seen), chunk):
         index = seen[start : start + chunk]
         zncc[index] = _chunk_zncc(points[index], normals[index], visibility[index], views, options)
@@ -173,18 +186,37 @@ def views_zncc(
 
 
 def _chunk_zncc(points, normals, visibility, views, options) -> np.ndarray:
+    """Weighted mean ZNCC ``(n,)`` of points that two cameras or more see."""
     cameras = [view.camera for view in views]
-    spacing = patch_spacing(points, visibility, cameras, options.spacing_px)
-    grid = patch_points(points, normals, spacing, options.patch_size)
-    depth = grid.shape[1] * views[0].image.shape[2]
-    patches = np.zeros((len(points), len(views), depth), dtype=np.float32)
-    for c, view in enumerate(views):
-        rows = np.flatnonzero(visibility[:, c])
-        if rows.size:
-            patches[rows, c] = normalised_patches(view, grid[rows])
-    weights = pair_weights(points, normals, visibility, cameras, options)
-    mean = np.einsum("ncm,ncm->n", weights, pairwise_zncc(patches)) / weights.sum(axis=(1, 2))
-    return np.clip(mean, -1.0, 1.0)
+    sight = Sightlines.of(points, visibility, cameras)
+    spacing = options.spacing_px * np.minimum.reduceat(sight.footprint, sight.starts)
+    frames = tangent_frames(normals) * spacing[:, None, None]
+    first, second = camera_pairs(sight.point)
+    weights = pair_weights(normals, sight, first, second, options)
+    counted = weights > 0
+    first, second, weights = first[counted], second[counted], weights[counted]
+    # Only the entries of pairs that count are sampled (about 90% of them on paper-cg).
+    samples = options.patch_size**2 * views[0].image.shape[2]
+    patches = np.zeros((len(sight.point), samples), dtype=np.float32)
+    counted_entries = np.zeros(len(sight.point), dtype=bool)
+    counted_entries[first] = counted_entries[second] = True
+    for c, rows in sight.by_camera(np.flatnonzero(counted_entries)):
+        index = sight.point[rows]
+        uv = patch_pixels(cameras[c], points[index], frames[index], options.patch_size)
+        patches[rows] = normalised_patches(views[c].image, views[c].noise, uv)
+    zncc = np.concatenate(
+        [
+            np.einsum("ij,ij->i", patches[first[s]], patches[second[s]])
+            for s in _slices(len(first), _PAIR_SLICE)
+        ]
+    )
+    point = sight.point[first]
+    total = np.bincount(point, weights * zncc, len(points))
+    return np.clip(total / np.bincount(point, weights, len(points)), -1.0, 1.0)
+
+
+def _slices(n: int, size: int):
+    return [slice(lo, lo + size) for lo in range(0, n, size)]
 
 
 def prepare_views(
@@ -221,128 +253,32 @@ def estimate_noise(grey: np.ndarray) -> float:
     """
     response = cv2.filter2D(grey.astype(np.float32), -1, _LAPLACIAN)[1:-1, 1:-1]
     # The kernel's squared weights sum to 36: its response to white noise has std 6 sigma.
-    sigma = 1.4826 * float(np.median(np.abs(response))) / 6
+    sigma = 1.4826 * float(np.median(np.abs(response), overwrite_input=True)) / 6
     return max(sigma, _QUANTISATION_SIGMA)
 
 
-def patch_spacing(
-    points: np.ndarray, visibility: np.ndarray, cameras: Sequence[Camera], spacing_px: float
-) -> np.ndarray:
-    """``(N,) float64`` metres: ``spacing_px`` pixels of the finest camera that sees each point.
-
-    The footprint of a pixel at depth ``z`` is ``z / f``; taking the smallest over the visible
-    cameras keeps every camera's patch at or above one sample per pixel, so none is aliased.
-    Points that no camera sees get NaN.
-    """
-    footprint = np.stack(
-        [cam.to_camera(points)[:, 2] / np.sqrt(cam.K[0, 0] * cam.K[1, 1]) for cam in cameras],
-        axis=1,
-    )
-    footprint = np.where(visibility, footprint, np.inf).min(axis=1)
-    return np.where(np.isfinite(footprint), spacing_px * footprint, np.nan)
-
-
-def tangent_frames(normals: np.ndarray) -> np.ndarray:
-    """``(N, 2, 3) float64`` two unit vectors orthogonal to each other and to each normal."""
-    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
-    helper = np.zeros_like(normals)
-    helper[np.arange(len(normals)), np.argmin(np.abs(normals), axis=1)] = 1.0
-    first = np.cross(normals, helper)
-    first /= np.linalg.norm(first, axis=1, keepdims=True)
-    return np.stack([first, np.cross(normals, first)], axis=1)
-
-
-def patch_points(
-    points: np.ndarray, normals: np.ndarray, spacing: np.ndarray, size: int
-) -> np.ndarray:
-    """``(N, size * size, 3) float64``: a square grid centred on each point in its tangent plane.
-
-    Args:
-        points: ``(N, 3)`` centres, metres.
-        normals: ``(N, 3)`` normals of the planes.
-        spacing: ``(N,)`` distance between neighbouring samples, metres.
-        size: samples per side.
-    """
-    offsets = np.arange(size) - (size - 1) / 2
-    a, b = (g.ravel() for g in np.meshgrid(offsets, offsets, indexing="ij"))
-    frames = tangent_frames(normals) * np.asarray(spacing)[:, None, None]
-    return (
-        points[:, None, :]
-        + a[None, :, None] * frames[:, None, 0]
-        + b[None, :, None] * frames[:, None, 1]
-    )
-
-
-def sample_view(view: View, points: np.ndarray) -> np.ndarray:
-    """``(M, P, K) float32``: ``view``'s image sampled bilinearly at the projections of ``points``.
-
-    Args:
-        points: ``(M, P, 3)`` world points, metres, ``M`` at most 32767. Points that do not
-            project (behind the camera) take the nearest border pixel, as do those outside.
-    """
-    m, p, _ = points.shape
-    uv, _ = view.camera.project(points.reshape(-1, 3))
-    uv = np.nan_to_num(uv, nan=-1.0).astype(np.float32).reshape(m, p, 2)
-    samples = cv2.remap(
-        view.image,
-        uv[..., 0],
-        uv[..., 1],
-        cv2.INTER_LINEAR,
-        borderMode=cv2.BORDER_REPLICATE,
-    )
-    return samples.reshape(m, p, -1)
-
-
-def normalised_patches(view: View, points: np.ndarray) -> np.ndarray:
-    """``(M, P * K) float64`` zero-mean (per channel), noise-regularised unit patches.
-
-    The dot product of two such patches (:func:`pairwise_zncc`) is their ZNCC, shrunk towards 0
-    where a patch has little more texture than noise.
-
-    Args:
-        points: ``(M, P, 3)`` patch samples (:func:`patch_points`), metres.
-    """
-    samples = sample_view(view, points).astype(np.float64)
-    centred = (samples - samples.mean(axis=1, keepdims=True)).reshape(len(samples), -1)
-    norm2 = np.einsum("ij,ij->i", centred, centred) + centred.shape[1] * view.noise**2
-    return centred / np.sqrt(norm2)[:, None]
-
-
-def pairwise_zncc(patches: np.ndarray) -> np.ndarray:
-    """``(N, C, C) float64``: ZNCC between every pair of cameras' patches of each point.
-
-    Args:
-        patches: ``(N, C, D)`` :func:`normalised_patches` of ``N`` points in ``C`` cameras
-            (zeros where a camera does not see the point).
-    """
-    return np.matmul(patches, patches.transpose(0, 2, 1), dtype=np.float64)
-
-
 def pair_weights(
-    points: np.ndarray,
     normals: np.ndarray,
-    visibility: np.ndarray,
-    cameras: Sequence[Camera],
+    sight: Sightlines,
+    first: np.ndarray,
+    second: np.ndarray,
     options: ZnccOptions = ZnccOptions(),
 ) -> np.ndarray:
-    """``(N, C, C) float64`` weight of each camera pair in a point's mean ZNCC; 0 on the diagonal.
+    """``(P,) float64`` weight of each camera pair (entries ``first``, ``second`` of
+    ``sight``, :func:`camera_pairs`) in its point's mean ZNCC.
 
-    A pair counts when both cameras see the point and their viewing directions there are at
-    most ``options.max_pair_angle_deg`` apart (all seeing pairs where no pair is that close),
-    with the weight ``(cos a cos b) ** options.foreshortening_power``, ``a`` and ``b`` the
-    angles between the normal and the directions to the two cameras.
+    A pair counts when its viewing directions at the point are at most
+    ``options.max_pair_angle_deg`` apart (all pairs of a point that has no such pair), with the
+    weight ``(cos a cos b) ** options.foreshortening_power``, ``a`` and ``b`` the angles
+    between the normal ``(n, 3)`` and the directions to the two cameras.
     """
-    towards = np.stack([cam.centre - points for cam in cameras], axis=1)
-    towards /= np.linalg.norm(towards, axis=2, keepdims=True)
     # A floor, so that cameras seeing a point edge-on (as a caller's visibility may) still count.
-    cosine = np.clip(np.einsum("nk,nck->nc", normals, towards), 1e-3, 1.0)
-    single = np.where(visibility, cosine**options.foreshortening_power, 0.0)
-    weights = single[:, :, None] * single[:, None, :]
-    diagonal = np.arange(len(cameras))
-    weights[:, diagonal, diagonal] = 0.0
-    close = np.matmul(towards, towards.transpose(0, 2, 1)) >= np.cos(
+    cosine = np.clip(np.einsum("ij,ij->i", normals[sight.point], sight.towards), 1e-3, 1.0)
+    single = cosine**options.foreshortening_power
+    weights = single[first] * single[second]
+    close = np.einsum("ij,ij->i", sight.towards[first], sight.towards[second]) >= np.cos(
         np.deg2rad(options.max_pair_angle_deg)
     )
-    close_weights = weights * close
-    has_close = close_weights.sum(axis=(1, 2)) > 0
-    return np.where(has_close[:, None, None], close_weights, weights)
+    point = sight.point[first]
+    has_close = np.bincount(point, close, len(normals)) > 0
+    return np.where(has_close[point] & ~close, 0.0, weights)

@@ -168,6 +168,15 @@ class ReconRecord(_Schema):
     frames: list[ReconEntry]
 
 
+class ProcessRecord(_Schema):
+    """The process that made a frame: :func:`data_tools.parallel.runner.process_memory`."""
+
+    host: Text
+    pid: Count
+    rss_mib: Number
+    peak_rss_mib: Number
+
+
 class FrameRecord(_Schema):
     frame: FrameId
     vertices: Count
@@ -178,6 +187,7 @@ class FrameRecord(_Schema):
     inputs: Digest | None = None
     calibration: Digest | None = None
     outputs: dict[Text, Digest] = {}
+    process: ProcessRecord | None = None
 
 
 class Provenance(_Schema):

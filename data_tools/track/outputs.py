@@ -69,7 +69,7 @@ def write_outputs(
     results = fill_gaps(tracker.space, tracker.results)
     record = track_record(tracker, frames, results)
     record["fps"] = fps
-    write_json(out / "track.json", record)
+    write_json(out / "track.json", record, rows="frames")
     motion = Motion(
         model.skeleton,
         np.stack([r.pose.root for r in results]),

@@ -97,3 +97,39 @@ def test_scheduler_without_workers_is_refused(tmp_path, capsys, monkeypatch):
     finally:
         os.killpg(scheduler.pid, signal.SIGKILL)
         scheduler.wait()
+
+
+def test_synth_on_the_scheduler_writes_the_in_process_capture(cluster, tmp_path):
+    argv = ["paper-cg", "--frames", "5:8", "--cameras", "3", "--resolution", "64x48", "--quiet"]
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    assert main(["synth", argv[0], str(local), *argv[1:]]) == 0
+    assert main(["synth", argv[0], str(remote), *argv[1:], "--scheduler", cluster]) == 0
+    files = sorted(p.relative_to(local) for p in local.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(remote) for p in remote.rglob("*") if p.is_file())
+    assert len([f for f in files if f.parts[0] == "images"]) == 9
+    for name in files:
+        assert (remote / name).read_bytes() == (local / name).read_bytes(), name
+
+
+def _worker_settings() -> tuple:
+    import dask
+
+    return dask.config.get("distributed.worker.profile.enabled"), os.environ["OMP_NUM_THREADS"]
+
+
+def test_local_workers_run_single_threaded_without_the_profiler():
+    """Dask's statistical profiler keeps call trees that grow a worker over a long run."""
+    from dask.distributed import Client
+
+    from data_tools.parallel.runner import local_cluster, run_frames
+
+    with local_cluster(1) as cluster, Client(cluster) as client:
+        assert list(client.run(_worker_settings).values()) == [(False, "1")]
+        frames = [f"{i:06d}" for i in range(5)]
+        results = run_frames(str.upper, frames, scheduler=cluster.scheduler_address)
+        assert sorted(results) == frames
+        # Released as read: the scheduler forgets the tasks (asynchronously, so give it time).
+        deadline = time.monotonic() + 30
+        while client.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)):
+            assert time.monotonic() < deadline, "the scheduler still holds the tasks"
+            time.sleep(0.1)
