@@ -81,15 +81,18 @@ def band_costs(
     cameras: Sequence[Camera],
     images: Sequence[np.ndarray],
     options: CostOptions = CostOptions(),
+    views: Sequence[View] | None = None,
 ) -> BandCosts:
-    """Score the voxels of ``band`` inside ``hull`` with one ``(H, W[, 3])`` image per camera."""
+    """Score the voxels of ``band`` inside ``hull`` with one ``(H, W[, 3])`` image per camera;
+    ``views``: the same images already prepared for ``options.zncc``
+    (:func:`recon.photo_consistency.prepare_views`), reused instead of preparing them again."""
     if len(cameras) != len(images):
         raise ReconError(f"refinement: {len(cameras)} cameras but {len(images)} images")
     occluder = Occluder.from_mesh(hull.mesh)
     visible = point_visibility(
         band.surface_points, band.normals, cameras, occluder, options.visibility
     )
-    views = prepare_views(cameras, images, options.zncc)
+    views = views if views is not None else prepare_views(cameras, images, options.zncc)
     zncc = views_zncc(band.points, band.normals, visible, views, options.zncc)
     return BandCosts(
         zncc=zncc,
@@ -166,23 +169,26 @@ def texture_information(
         window_px: window side, pixels.
     """
     total = np.zeros(len(points))
+    size = max(3, round(window_px))
     for c, view in enumerate(views):
         rows = np.flatnonzero(visibility[:, c])
         if rows.size == 0:
             continue
-        signal = np.maximum(_local_variance(view.image, window_px) - view.noise**2, 0.0)
         uv, _ = view.camera.project(points[rows])
         u = np.clip(np.rint(np.nan_to_num(uv[:, 0])), 0, view.camera.width - 1).astype(int)
         v = np.clip(np.rint(np.nan_to_num(uv[:, 1])), 0, view.camera.height - 1).astype(int)
-        s = signal[v, u]
+        # Only the part of the image around the points, with a window's margin: the same values.
+        u0, v0 = max(u.min() - size, 0), max(v.min() - size, 0)
+        crop = view.image[v0 : v.max() + size + 1, u0 : u.max() + size + 1]
+        s = np.maximum(_local_variance(crop, size) - view.noise**2, 0.0)[v - v0, u - u0]
         total[rows] += s / (s + view.noise**2)
     return total / np.maximum(visibility.sum(axis=1), 1)
 
 
-def _local_variance(image: np.ndarray, window_px: float) -> np.ndarray:
-    """``(H, W) float32``: variance of ``image`` ``(H, W, K)`` over a square window, the mean
-    over its channels."""
-    size = (max(3, round(window_px)),) * 2
+def _local_variance(image: np.ndarray, size: int) -> np.ndarray:
+    """``(H, W) float32``: variance of ``image`` ``(H, W, K)`` over a square window of
+    ``size`` pixels, the mean over its channels."""
+    size = (size, size)
     mean = cv2.boxFilter(image, -1, size)
     square = cv2.boxFilter(image * image, -1, size)
     variance = np.maximum(square - mean * mean, 0.0)

@@ -10,7 +10,7 @@ Conventions (the same as OpenCV's):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from functools import cached_property
 
 import cv2
@@ -86,6 +86,11 @@ class Camera:
         object.__setattr__(self, "width", int(self.width))
         object.__setattr__(self, "height", int(self.height))
 
+    def __getstate__(self) -> dict:
+        """Pickled without what it caches (pixel rays, undistortion maps): a copy sent to
+        another process recomputes them there if it needs them."""
+        return {f.name: self.__dict__[f.name] for f in fields(self)}
+
     # ------------------------------------------------------------------ geometry
     @property
     def centre(self) -> np.ndarray:
@@ -123,14 +128,21 @@ class Camera:
             ``depth``: ``(N,) float64`` camera Z, metres.
         """
         pc = self.to_camera(points)
+        return self.project_camera(pc), pc[:, 2]
+
+    def project_camera(self, pc: np.ndarray) -> np.ndarray:
+        """``(N, 2) float64`` pixels of camera-frame points ``pc`` ``(N, 3)`` (metres), NaN
+        where :meth:`project` gives NaN."""
         depth = pc[:, 2]
         with np.errstate(divide="ignore", invalid="ignore"):
             xy = pc[:, :2] / depth[:, None]
         xy_d = self._distort(xy)
-        valid = (depth > 1e-9) & (np.einsum("ij,ij->i", xy, xy) <= self._max_radius2)
+        valid = depth > 1e-9
+        if self.is_distorted:  # without distortion the radius is unlimited
+            valid &= np.einsum("ij,ij->i", xy, xy) <= self._max_radius2
         uv = np.einsum("ij,kj->ik", xy_d, self.K[:2, :2]) + self.K[:2, 2]
         uv[~valid] = np.nan
-        return uv, depth
+        return uv
 
     def in_image(self, uv: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """``(N,) bool``: pixels inside the image, at least ``margin`` px from its border."""
@@ -147,15 +159,17 @@ class Camera:
         """Undistort pixels to normalised image coordinates ``(N, 2) float64`` (``x/z, y/z``)."""
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 1, 2)
         if not self.is_distorted:
-            homogeneous = np.concatenate([uv[:, 0], np.ones((len(uv), 1))], axis=1)
-            return np.linalg.solve(self.K, homogeneous.T).T[:, :2]
+            # K is upper triangular: back substitution (LAPACK's threads crawl on a busy machine).
+            (fx, skew, cx), (_, fy, cy) = self.K[:2]
+            y = (uv[:, 0, 1] - cy) / fy
+            return np.stack([(uv[:, 0, 0] - cx - skew * y) / fx, y], axis=1)
         criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-10)
         return cv2.undistortPoints(uv, self.K, self.dist, criteria=criteria).reshape(-1, 2)
 
     def pixel_rays(self, uv: np.ndarray) -> np.ndarray:
         """Unit viewing rays ``(N, 3) float64`` in world coordinates through pixels ``(N, 2)``."""
         xy = self.normalized_from_pixels(uv)
-        d = np.hstack([xy, np.ones((len(xy), 1))]) @ self.R
+        d = np.einsum("ij,jk->ik", np.hstack([xy, np.ones((len(xy), 1))]), self.R)
         return d / np.linalg.norm(d, axis=1, keepdims=True)
 
     @cached_property

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import logging
 import os
+import resource
 import signal
+import socket
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -56,10 +58,15 @@ def _on_dask(task, frames, args, workers, scheduler, name):
         cluster = local_cluster(workers or len(os.sched_getaffinity(0)))
         client = Client(cluster)
     try:
-        futures = [
-            client.submit(task, frame, *args, key=f"{name}-{frame}", pure=False) for frame in frames
-        ]
-        for future in as_completed(futures):
+        done = as_completed(
+            [
+                client.submit(task, frame, *args, key=f"{name}-{frame}", pure=False)
+                for frame in frames
+            ]
+        )
+        # as_completed lets go of each future it yields, and it is released once read, so that
+        # no worker keeps the results of a long run.
+        for future in done:
             try:
                 yield future.result()
             except KilledWorker:
@@ -67,10 +74,28 @@ def _on_dask(task, frames, args, workers, scheduler, name):
                     f"{future.key}: the Dask worker running it died, on every retry (out of "
                     "memory? give fewer --workers)"
                 ) from None
+            finally:
+                future.release()
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def process_memory() -> dict:
+    """This process's host, pid, resident memory now and at its peak (MiB): what a task
+    records about the worker that ran it."""
+    import psutil
+
+    rss = round(psutil.Process().memory_info().rss / 2**20, 1)
+    # Linux updates the high-water mark lazily: it may lag the resident size just read.
+    peak = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)
+    return {
+        "host": socket.gethostname(),
+        "pid": os.getpid(),
+        "rss_mib": rss,
+        "peak_rss_mib": max(peak, rss),
+    }
 
 
 def local_cluster(workers: int):
@@ -82,32 +107,37 @@ def local_cluster(workers: int):
     a second: not their imports), and Ctrl-C then reaches only mvcap, which stops the run and
     closes the cluster.
     """
+    import dask
     from dask.distributed import LocalCluster
 
     # One frame per process and one thread per frame: numpy's and Open3D's own thread pools
     # would otherwise oversubscribe the cores the workers already fill.
     threads = {var: "1" for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
-    cluster = LocalCluster(
-        n_workers=0,
-        threads_per_worker=1,
-        processes=True,
-        # The scheduler serves HTTP in any case: a free port, as 8787 may be another cluster's.
-        dashboard_address=":0",
-        silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
-        env=threads,
-    )
-    try:
-        with _sigint_ignored():
-            cluster.scale(workers)
-            _wait_for_processes(workers)
-        cluster.wait_for_workers(workers, timeout=WAIT_FOR_WORKERS_S)
-    except BaseException as exc:
-        cluster.close()
-        if isinstance(exc, TimeoutError):
-            raise CaptureError(
-                f"the {workers} local Dask workers did not start within {WAIT_FOR_WORKERS_S} s"
-            ) from None
-        raise
+    # Dask's statistical profiler keeps a call tree per second of work, the last 1000 of
+    # them: a worker's memory grew 0.07 MB per frame with it (bench long_run). The workers
+    # take the configuration of the process that starts them.
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(
+            n_workers=0,
+            threads_per_worker=1,
+            processes=True,
+            # The scheduler serves HTTP in any case: a free port, as 8787 may be another's.
+            dashboard_address=":0",
+            silence_logs=logging.CRITICAL,  # shutdown races log tracebacks at ERROR level
+            env=threads,
+        )
+        try:
+            with _sigint_ignored():
+                cluster.scale(workers)
+                _wait_for_processes(workers)
+            cluster.wait_for_workers(workers, timeout=WAIT_FOR_WORKERS_S)
+        except BaseException as exc:
+            cluster.close()
+            if isinstance(exc, TimeoutError):
+                raise CaptureError(
+                    f"the {workers} local Dask workers did not start within {WAIT_FOR_WORKERS_S} s"
+                ) from None
+            raise
     return cluster
 
 

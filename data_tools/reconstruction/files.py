@@ -2,7 +2,8 @@
 
     <frame>.vis.npz   cameras (C,) str, visibility (N, C) bool
     <frame>.ply       vertices, faces, normals, zncc (float), n_views (int)
-    <frame>.json      per-stage seconds, counts, voxel size, cameras left out, and its
+    <frame>.json      per-stage seconds, counts, voxel size, cameras left out, the process
+                      that made it (host, pid, resident memory now and at its peak), and its
                       provenance: the digests of its inputs and calibration
                       (:mod:`.provenance`) and of the two files above
 
@@ -23,6 +24,7 @@ from data_tools.files.atomic import write_bytes
 from data_tools.files.digest import folder_digests
 from data_tools.files.jsonio import write_json
 from data_tools.files.schema import FrameRecord, read_validated
+from data_tools.parallel.runner import process_memory
 from data_tools.reconstruction.frame import ReconstructedFrame
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
 
@@ -56,6 +58,7 @@ def write_frame(
             "cameras_left_out": list(result.left_out),
             "why_left_out": list(result.why),
             "seconds": {k: round(v, 3) for k, v in result.seconds.items()},
+            "process": process_memory(),
             "inputs": inputs,
             "calibration": calibration,
             "outputs": folder_digests(folder, _outputs(result.frame)),

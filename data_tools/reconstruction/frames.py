@@ -63,7 +63,8 @@ def reconstruct_frames(
     kept = [
         f for f in frames if not force and frame_complete(out, f, frame_inputs(capture, f, options))
     ]
-    todo = [f for f in frames if f not in kept]
+    done = set(kept)
+    todo = [f for f in frames if f not in done]
     outcomes = [FrameOutcome(f, "kept") for f in kept]
     for outcome in outcomes:
         on_outcome(outcome)
