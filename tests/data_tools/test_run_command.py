@@ -225,6 +225,9 @@ def test_ctrl_c_on_a_local_cluster_is_one_line(capture, tmp_path):
     run = subprocess.Popen(
         [*argv, "--workers", "2", *RUN],
         start_new_session=True,
+        # a background job of a non-interactive shell (as pytest may be) ignores SIGINT, and
+        # its children inherit that: the terminal's Ctrl-C is what is being tested
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
