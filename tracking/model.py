@@ -30,6 +30,9 @@ class SkinBoneModel:
         surroundings: ``(M, 3) float64`` vertices of the first mesh that are not the subject
             (far from every bone: :func:`tracking.template.apart`), metres; later observed
             points near them are not fitted (:meth:`subject_points`).
+        zncc_informative: whether the first mesh's ZNCC tells its vertices apart
+            (:attr:`tracking.template.TemplateOptions.informative_share`); without, rho_p is
+            not used.
     """
 
     skeleton: Skeleton
@@ -40,6 +43,7 @@ class SkinBoneModel:
     bounds: np.ndarray
     edge: float
     surroundings: np.ndarray = field(default_factory=lambda: np.empty((0, 3)))
+    zncc_informative: bool = True
 
     def subject_points(self, points: np.ndarray) -> np.ndarray:
         """``(N,) bool``: observed points ``(N, 3)`` farther than two model edges from the
@@ -102,9 +106,13 @@ def build_model(
     length = np.linalg.norm(normals, axis=1, keepdims=True)
     unit = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
     distances = segment_distances(vertices, skeleton.positions[skeleton.bones])
-    if not options.fit:
-        return _assembled(skeleton, vertices, unit, faces, np.argmin(distances, axis=1), edge)
     trusted = np.ones(len(vertices), bool) if zncc is None else np.asarray(zncc) >= options.min_zncc
+    informative = bool(trusted.mean() >= options.informative_share)
+    if not options.fit:
+        labels = np.argmin(distances, axis=1)
+        return _assembled(skeleton, vertices, unit, faces, labels, edge, None, informative)
+    if not informative:
+        trusted[:] = True
     body = fit_body(skeleton, vertices, distances, trusted)
     labels = body.labels(distances)
     margin = options.contact_edges * edge + options.apart_radii * body.radii[labels]
@@ -125,6 +133,7 @@ def build_model(
         np.concatenate([labels[keep], added_labels]),
         edge,
         vertices[surroundings],
+        informative,
     )
 
 
@@ -136,6 +145,7 @@ def _assembled(
     parts: np.ndarray,
     edge: float,
     surroundings: np.ndarray | None = None,
+    zncc_informative: bool = True,
 ) -> SkinBoneModel:
     """The model with its vertices sorted by bone."""
     if len(vertices) == 0:
@@ -152,6 +162,7 @@ def _assembled(
         np.searchsorted(parts[order], np.arange(len(skeleton.bones) + 1)),
         edge,
         np.empty((0, 3)) if surroundings is None else surroundings,
+        zncc_informative,
     )
 
 

@@ -47,6 +47,11 @@ class TemplateOptions:
             frames do not fit to. One radius outside is twice the radius from the bone's
             axis, where no body surface is (the fitted radius is the median distance of the
             bone's own surface); the edges add the reconstruction's own noise.
+        informative_share: the mesh's ZNCC is used only when at least this share of its
+            vertices reach ``min_zncc``. Below it the photo-consistency says nothing about
+            this capture (few cameras, wide baselines: 17-26 % on the real 4-camera
+            recordings, 78-99 % on the synthetic ones): every vertex is trusted and the
+            tracker leaves rho_p out (``SkinBoneModel.zncc_informative``).
     """
 
     fit: bool = True
@@ -54,11 +59,16 @@ class TemplateOptions:
     contact_edges: float = 2.0
     fill_edges: float = 0.75
     apart_radii: float = 1.0
+    informative_share: float = 0.5
 
     def __post_init__(self):
         for name in ("contact_edges", "fill_edges", "apart_radii"):
             if not getattr(self, name) >= 0:
                 raise TrackingError(f"{name} {getattr(self, name)}: must be >= 0")
+        if not 0 <= self.informative_share <= 1:
+            raise TrackingError(
+                f"informative_share {self.informative_share}: must be a share in [0, 1]"
+            )
         if not -1 <= self.min_zncc <= 1:
             raise TrackingError(f"min_zncc {self.min_zncc}: must be a ZNCC value in [-1, 1]")
 

@@ -167,6 +167,7 @@ class Tracker:
         self.index = index
         self.contact_options = self.options.contact or ContactOptions.derived(model.edge)
         uses_contact, uses_reliability = METHODS[self.options.method]
+        uses_reliability &= model.zncc_informative
         self.weights = DataWeights(
             ContactWeights(model, self.contact_options, index) if uses_contact else None,
             self.options.reliability if uses_reliability else None,

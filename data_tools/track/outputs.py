@@ -136,6 +136,7 @@ def track_record(tracker: Tracker, frames: list[str], results: list[TrackedFrame
         "tau_p": options.reliability.tau,
         "model_edge_m": tracker.model.edge,
         "model_vertices": len(tracker.model.vertices),
+        "zncc_informative": tracker.model.zncc_informative,
         "pose": "root: root joint position (m); rotations: per joint, rotation vector (rad) "
         "relative to the parent joint's frame (the root's relative to the world), in "
         "skeleton.json's reference pose",

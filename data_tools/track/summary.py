@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tracking.tracker import TrackedFrame, Tracker
+from tracking.tracker import METHODS, TrackedFrame, Tracker
 
 
 def progress_line(frame: str, result: TrackedFrame) -> str:
@@ -29,6 +29,7 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"tracked      {len(frames)} frames ({frames[0]} .. {frames[-1]}), method "
         f"{tracker.options.method}, model {len(tracker.model.vertices)} vertices "
         f"(edge {100 * tracker.model.edge:.1f} cm)",
+        *_reliability_line(tracker),
         f"time         median {np.median(seconds):.2f} s per frame",
         f"suspect      {_listed(suspect)}",
         f"missing      {carried}",
@@ -36,6 +37,18 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"motion       {out / 'motion.bvh'}, {out / 'motion.glb'}, {out / 'joints.c3d'}",
     ]
     return "\n".join(lines)
+
+
+def _reliability_line(tracker: Tracker) -> list[str]:
+    """Say so when the method's rho_p is left out because the first mesh's ZNCC is uninformative."""
+    if not METHODS[tracker.options.method][1] or tracker.model.zncc_informative:
+        return []
+    model = tracker.options.model
+    return [
+        f"rho_p        not used: fewer than {100 * model.informative_share:.0f} % of the first "
+        f"mesh's vertices reach ZNCC {model.min_zncc} (its photo-consistency does not tell "
+        "this capture's surface apart); every vertex is in the model"
+    ]
 
 
 def _listed(items: list[str], separator: str = ", ", most: int = 10) -> str:

@@ -14,6 +14,7 @@ from tracking.errors import TrackingError
 from tracking.model import build_model
 from tracking.skeleton import Skeleton
 from tracking.template import TemplateOptions, fit_body
+from tracking.tracker import Tracker, TrackOptions
 
 EDGE = 0.02
 HANDS_ON_HIPS = 3  # the humanoid's frame with both hands on the hips (5 mm gaps)
@@ -99,8 +100,29 @@ def test_untrusted_vertices_are_left_out_and_nothing_is_added_outside_the_mesh(h
     assert depth.max() < 0.3 * EDGE  # the capsules fill inside the body, not outside it
 
 
+@pytest.mark.parametrize("seen", [0.4, 0.6])
+def test_zncc_that_trusts_under_half_the_mesh_is_not_used(human, seen):
+    """A few wide-baseline cameras (the real 4-camera recordings: 17-26 % of the first mesh at
+    ZNCC >= 0.3) say nothing about which surface is right: the model keeps every vertex and
+    the full tracker leaves rho_p out; with most of the mesh trusted both are used."""
+    skeleton, mesh = frame(human, 0)
+    rng = np.random.default_rng(2)
+    vertices = mesh.vertices + rng.normal(scale=0.001, size=(mesh.n_vertices, 3))  # see above
+    zncc = np.where(rng.random(mesh.n_vertices) < seen, 0.9, -1.0)
+    model = build_model(skeleton, vertices, mesh.normals, mesh.faces, zncc)
+    kept = cKDTree(model.vertices).query(vertices)[0] < 1e-9
+    tracker = Tracker(model, TrackOptions(method="full"))
+    assert model.zncc_informative is (seen > 0.5)
+    assert (tracker.weights.reliability is None) is (seen < 0.5)
+    assert tracker.weights.contact is not None
+    # Untrusted vertices are left out only where ZNCC is informative (contact ones always).
+    assert kept[zncc < 0].mean() > 0.9 if seen < 0.5 else kept[zncc < 0].mean() < 0.01
+
+
 def test_options_are_checked():
     with pytest.raises(TrackingError, match="min_zncc 2"):
         TemplateOptions(min_zncc=2)
     with pytest.raises(TrackingError, match="fill_edges -1"):
         TemplateOptions(fill_edges=-1)
+    with pytest.raises(TrackingError, match=r"informative_share 1\.5"):
+        TemplateOptions(informative_share=1.5)
