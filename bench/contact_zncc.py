@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from bench.common import RESULTS, save
-from data_tools.evaluation.measures import roc_auc, views_of
+from data_tools.evaluation.measures import views_of, zncc_scores
 from data_tools.files.jsonio import read_json
 from recon.mesh_io import read_ply
 from recon.metrics import distance_to_mesh
@@ -37,12 +37,12 @@ def frame_vertices(folder: Path, frame: str) -> tuple[np.ndarray, np.ndarray, np
 def scores(pooled: list[tuple[np.ndarray, np.ndarray, np.ndarray]], wrong_beyond: float) -> dict:
     """AUC and shares over the pooled vertices of several frames."""
     distances, zncc, views = (np.concatenate(parts) for parts in zip(*pooled))
+    detector = zncc_scores(zncc, views, distances, wrong_beyond)  # as `mvcap eval` scores it
     wrong = distances > wrong_beyond
-    auc = roc_auc(-zncc, wrong)
     return {
         "frames": len(pooled),
-        "auc": auc,
-        "wrong_percent": float(100 * wrong.mean()),
+        "auc": detector.auc,
+        "wrong_percent": float(100 * detector.wrong / len(zncc)),
         "wrong_above_0.6_percent": float(100 * np.mean(zncc[wrong] > 0.6)) if wrong.any() else None,
         "wrong_median_views": float(np.median(views[wrong])) if wrong.any() else None,
     }

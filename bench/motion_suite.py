@@ -24,11 +24,12 @@ from bench.common import RESULTS, save
 from data_tools.capture.load import load_capture
 from data_tools.cli import main as mvcap
 from data_tools.evaluation.measures import joint_errors
-from data_tools.files.track import Track, read_track
+from data_tools.files.track import read_track
 from data_tools.pipeline.config import Execution
 from data_tools.pipeline.run import reconstruct_capture
 from data_tools.reconstruction.options import ReconOptions
 from data_tools.track.observations import required_skeleton, tracked_frames
+from data_tools.track.outputs import joint_track
 from data_tools.track.sequence import track_sequence
 from data_tools.track.settings import TrackSettings
 from recon.visual_hull import HullOptions
@@ -85,14 +86,7 @@ def tracked(folder: Path, options: TrackOptions) -> dict:
         required_skeleton(capture), meshes, frames, TrackSettings(tracker=options)
     )
     seconds = time.perf_counter() - start
-    results = fill_gaps(tracker.space, tracker.results)
-    skeleton = tracker.model.skeleton
-    estimate = Track(
-        list(skeleton.names),
-        skeleton.parents.tolist(),
-        frames,
-        np.stack([r.joints for r in results]),
-    )
+    estimate = joint_track(tracker, frames, fill_gaps(tracker.space, tracker.results))
     errors = joint_errors(estimate, read_track(folder / "capture" / "ground_truth" / "joints.json"))
     per_frame = 100 * errors.per_frame
     worst_joint = int(np.argmax(errors.errors.max(axis=0)))

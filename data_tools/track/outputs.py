@@ -111,16 +111,22 @@ def _zncc_colours(model: SkinBoneModel, first: Mesh) -> np.ndarray | None:
     return colours
 
 
+def joint_track(
+    tracker: Tracker,
+    frames: list[str],
+    results: list[TrackedFrame],
+    extras: list[dict] | None = None,
+) -> Track:
+    """The joints of ``results`` (one per frame) as a :class:`Track`, with each frame's
+    ``extras`` if given."""
+    skeleton = tracker.model.skeleton
+    joints = np.stack([r.joints for r in results])
+    return Track(list(skeleton.names), skeleton.parents.tolist(), frames, joints, extras or [])
+
+
 def track_record(tracker: Tracker, frames: list[str], results: list[TrackedFrame]) -> dict:
     """track.json: the shared schema, per frame the pose and fit, and the tracker's settings."""
-    skeleton = tracker.model.skeleton
-    track = Track(
-        list(skeleton.names),
-        skeleton.parents.tolist(),
-        frames,
-        np.stack([r.joints for r in results]),
-        [_frame_extras(tracker, r) for r in results],
-    )
+    track = joint_track(tracker, frames, results, [_frame_extras(tracker, r) for r in results])
     options = tracker.options
     record = track.to_dict()
     record["skipped"] = [
