@@ -51,6 +51,7 @@ from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.photo_consistency import View
+from recon.silhouette_keep import SilhouetteOptions, keep_silhouettes
 from recon.visual_hull import Hull
 from recon.volume import Volume
 
@@ -71,6 +72,8 @@ class RefineOptions:
             (default 1: no staircase, edges of about a voxel).
         thin_parts: raise the ballooning of thin parts to that of a cylinder of their local
             half-thickness (default False; see the module notes).
+        silhouettes: put back what the cut carved from the cameras' silhouettes
+            (:func:`recon.silhouette_keep.keep_silhouettes`); ``None`` keeps the cut as it is.
     """
 
     band: BandOptions = field(default_factory=BandOptions)
@@ -78,6 +81,7 @@ class RefineOptions:
     balloon: float = 1.0
     smoothing: float = 1.0
     thin_parts: bool = False
+    silhouettes: SilhouetteOptions | None = field(default_factory=SilhouetteOptions)
 
     def __post_init__(self):
         if not (self.balloon >= 0 and self.smoothing > 0):
@@ -126,6 +130,8 @@ def refine(
     costs = band_costs(hull, band, cameras, images, options.cost, views)
     balloon = ballooning(hull.mesh, band, options.balloon, options.thin_parts)
     carved = cut_band(band, costs.cost, balloon, costs.surface_cost)
+    if options.silhouettes is not None:
+        carved = keep_silhouettes(band, carved, cameras, options.silhouettes)
     volume = Volume(band.grid, refined_field(hull.volume, band, carved, options.smoothing))
     return Refinement(volume.mesh(), volume, band, costs, carved, balloon)
 
