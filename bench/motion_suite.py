@@ -28,14 +28,16 @@ from data_tools.files.track import read_track
 from data_tools.pipeline.config import Execution
 from data_tools.pipeline.run import reconstruct_capture
 from data_tools.reconstruction.options import ReconOptions
-from data_tools.track.observations import required_skeleton, tracked_frames
+from data_tools.track.observations import read_mesh, required_skeleton, tracked_frames
 from data_tools.track.outputs import joint_track
 from data_tools.track.sequence import track_sequence
 from data_tools.track.settings import TrackSettings
 from recon.visual_hull import HullOptions
 from tracking.gaps import fill_gaps
+from tracking.neighbours import KnnIndex
 from tracking.tracker import METHODS, TrackOptions
 
+HANDS = ("l_hand", "r_hand")
 CLIPS = Path(__file__).resolve().parents[2] / "shared" / "data" / "cmu-mocap"
 STEP = 3
 # clip: (first frame of a window with the arms moving near the body, a frame where the hands
@@ -106,6 +108,28 @@ def tracked(folder: Path, options: TrackOptions) -> dict:
     }
 
 
+def uncovered_hands(folder: Path, reach: float = 0.07, near: float = 0.015) -> list[str]:
+    """``frame:hand`` where the reconstruction covers under half of a hand's true surface.
+
+    A hand's true surface: the ground-truth mesh's vertices within ``reach`` (metres) of its
+    joint; covered: a reconstructed vertex within ``near``. A hand the mesh lacks is one that
+    no tracker can follow, whatever it does.
+    """
+    truth = read_track(folder / "capture" / "ground_truth" / "joints.json")
+    hands = [truth.joints.index(name) for name in HANDS]
+    gaps = []
+    for frame in truth.frames:
+        true = read_mesh(folder / "capture" / "ground_truth" / "meshes" / f"{frame}.ply").vertices
+        observed = read_mesh(folder / "out" / "meshes" / f"{frame}.ply").vertices
+        index = KnnIndex(observed)
+        for name, joint in zip(HANDS, hands):
+            surface = true[np.linalg.norm(true - truth.positions_of(frame)[joint], axis=1) < reach]
+            _, distance = index.nearest(surface)
+            if np.mean(distance < near) < 0.5:
+                gaps.append(f"{frame}:{name}")
+    return gaps
+
+
 def table(rows: list[dict]) -> str:
     """Markdown rows: clip, start, method and the figures of :func:`tracked`."""
     head = (
@@ -133,8 +157,10 @@ def main(argv: list[str]) -> None:
     for clip in args.clips.split(","):
         start = WINDOWS[clip][0 if args.start == "window" else 1]
         folder = prepared(clip, start, args.frames, args.mode)
+        gaps = uncovered_hands(folder)
+        print(f"{clip} ({start}): the mesh lacks a hand at {', '.join(gaps) or 'no frame'}")
         for method in args.methods.split(","):
-            row = {"clip": clip, "start": start, "method": method}
+            row = {"clip": clip, "start": start, "method": method, "uncovered_hands": gaps}
             rows.append(row | tracked(folder, TrackOptions(method=method)))
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(table(rows))
