@@ -879,6 +879,63 @@ CASES = [
         "argument SCENE: invalid choice: 'paper-xx'",
         code=2,
     ),
+    # skeleton, eval --keypoints (their happy paths: tests/data_tools/test_skeleton_command.py)
+    _case("skeleton-exists", "skeleton {cap}", _nothing, SKELETON + ": exists (--force replaces"),
+    _case(
+        "skeleton-frame-unknown",
+        "skeleton {cap} --frame 000099 --force",
+        _nothing,
+        "--frame '000099': not a frame of {cap} (000000..000001)",
+    ),
+    _case(
+        "skeleton-exclude-unknown",
+        "skeleton {cap} --exclude cam00,cam09 --force",
+        _nothing,
+        "--exclude cam09: no such camera",
+    ),
+    _case(
+        "skeleton-exclude-all-but-one",
+        "skeleton {cap} --exclude cam00,cam01,cam02 --force",
+        _nothing,
+        "--exclude leaves 1 camera: the fit needs two",
+    ),
+    _case(
+        "skeleton-no-masks",
+        "skeleton {cap} --method hull --force",
+        _rm("cap", "masks"),
+        "the skeleton fit needs masks/ (run `mvcap ingest` first)",
+    ),
+    _case(
+        "skeleton-template-not-found",
+        "skeleton {cap} --method hull --template {root}/nowhere.json --force",
+        _nothing,
+        "{root}/nowhere.json: file not found",
+    ),
+    _case(
+        "skeleton-template-broken",
+        "skeleton {cap} --method hull --template {cap}/calibration/cameras.txt --force",
+        _nothing,
+        "{cap}/calibration/cameras.txt",
+    ),
+    _case("skeleton-up-unknown", "skeleton {cap} --up +w --force", _nothing, "up '+w'"),
+    _case(
+        "eval-keypoints-nothing-held-out",
+        "eval {out} --keypoints --capture {cap}",
+        _track_file(lambda t: None),
+        "{cap}/skeleton_fit.json: no camera was left out of the skeleton fit",
+    ),
+    _case(
+        "eval-keypoints-unknown-camera",
+        "eval {out} --keypoints cam09 --capture {cap}",
+        _track_file(lambda t: None),
+        "--keypoints cam09: no such camera in {cap}",
+    ),
+    _case(
+        "eval-keypoints-no-track",
+        "eval {out} --keypoints cam01 --capture {cap}",
+        _nothing,
+        "{out}/track.json",
+    ),
 ]
 
 

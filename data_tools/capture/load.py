@@ -108,8 +108,10 @@ class Capture:
             )
 
 
-def load_capture(root: Path) -> Capture:
-    """Load and validate a capture directory, failing with one line that names the file."""
+def load_capture(root: Path, with_skeleton: bool = True) -> Capture:
+    """Load and validate a capture directory, failing with one line that names the file;
+    without ``with_skeleton`` its skeleton.json is not read (``mvcap skeleton --force``
+    replaces one that may be broken)."""
     root = Path(root)
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
@@ -127,7 +129,8 @@ def load_capture(root: Path) -> Capture:
     for cam in cameras:
         for frame in (frames[0], frames[-1]):
             _check_header(image_paths[cam.name][frame], cam)
-    skeleton = read_skeleton(root / "skeleton.json") if (root / "skeleton.json").exists() else None
+    path = root / "skeleton.json"
+    skeleton = read_skeleton(path) if with_skeleton and path.exists() else None
     fps = read_fps(root)
     return Capture(
         root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths, fps

@@ -10,6 +10,7 @@ so it is installed without its own dependencies (``make pose``, or the two pip c
 
 from __future__ import annotations
 
+import contextlib
 import os
 import warnings
 
@@ -51,12 +52,36 @@ class _MediaPipePose:
         self._pose = solutions.pose.Pose(
             static_image_mode=True, min_detection_confidence=0.3, **options
         )
+        self._started = False
 
     def __enter__(self):
         return self
 
     def __exit__(self, *exc):
         self._pose.close()
+
+    def _process(self, image: np.ndarray):
+        """MediaPipe's result for an ``(H, W, 3) uint8`` RGB image. The first call starts
+        TensorFlow Lite, whose C++ start-up notes (the XNNPACK delegate, absl's "before
+        InitializeLog" warning, the feedback manager) go to file descriptor 2 whatever
+        GLOG_minloglevel says; they would stand around a command's one-line error."""
+        with contextlib.nullcontext() if self._started else _descriptor_2_silenced():
+            result = self._pose.process(np.ascontiguousarray(image))
+        self._started = True
+        return result
+
+
+@contextlib.contextmanager
+def _descriptor_2_silenced():
+    """File descriptor 2 (C libraries' stderr) sent to the null device, then restored."""
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 class PoseDetector(_MediaPipePose):
@@ -70,7 +95,7 @@ class PoseDetector(_MediaPipePose):
         ``uv (33, 2) float64`` pixels (NaN when nobody is found) and ``confidence (33,)``
         (the landmark's visibility, 0 when nobody is found)."""
         height, width = image.shape[:2]
-        result = self._pose.process(np.ascontiguousarray(image))
+        result = self._process(image)
         if result.pose_landmarks is None:
             return np.full((N_LANDMARKS, 2), np.nan), np.zeros(N_LANDMARKS)
         marks = result.pose_landmarks.landmark
@@ -90,7 +115,7 @@ class PersonSegmenter(_MediaPipePose):
     def probability(self, image: np.ndarray) -> np.ndarray:
         """``(H, W) float32`` in [0, 1] for an ``(H, W, 3) uint8`` RGB image (all 0 where
         nobody is found)."""
-        result = self._pose.process(np.ascontiguousarray(image))
+        result = self._process(image)
         if result.segmentation_mask is None:
             return np.zeros(image.shape[:2], np.float32)
         return np.asarray(result.segmentation_mask, dtype=np.float32)

@@ -64,7 +64,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     target = root / "skeleton.json"
     if target.exists() and not force:
         raise CaptureError(f"{target}: exists (--force replaces it)")
-    capture = load_capture(root)
+    capture = load_capture(root, with_skeleton=False)
     views = _fit_views(frame_views(capture, options.frame), options.exclude)
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)

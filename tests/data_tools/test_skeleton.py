@@ -93,32 +93,3 @@ def test_without_the_pose_extra_the_detector_says_what_to_install(monkeypatch):
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(CaptureError, match="make pose"):
         require_mediapipe()
-
-
-@NO_POSE
-def test_segmentation_masks_match_background_subtraction_on_the_uu_recording(tmp_path, shared_data):
-    """One frame of the real recording: the person-segmentation masks against those made with
-    the empty-room plate (which also hold the chair the person sits on, so the IoU is the
-    person's share of person and chair)."""
-    from data_tools.capture.load import load_capture
-    from data_tools.ingest.frames import IngestOptions, ingest
-    from data_tools.ingest.import_opencv import import_opencv
-    from data_tools.ingest.options import ImportOptions
-
-    import_opencv(
-        shared_data / "uu-4cam-seated",
-        tmp_path / "bg",
-        ImportOptions("alt_calib_AIsvb/{cam}_config.xml", link=True),
-    )
-    import_opencv(
-        shared_data / "uu-4cam-seated",
-        tmp_path / "seg",
-        ImportOptions("alt_calib_AIsvb/{cam}_config.xml", link=True),
-    )
-    ingest(tmp_path / "bg", IngestOptions(200, 201), log=lambda _: None)
-    ingest(tmp_path / "seg", IngestOptions(200, 201, masks_from="segmentation"), lambda _: None)
-    bg, seg = load_capture(tmp_path / "bg"), load_capture(tmp_path / "seg")
-    for cam in bg.camera_names:
-        a, b = bg.mask(cam, "000200"), seg.mask(cam, "000200")
-        assert (a & b).sum() / (a | b).sum() > 0.6, cam
-        assert (b & ~a).sum() < 0.05 * b.sum(), cam  # the person lies inside person and chair

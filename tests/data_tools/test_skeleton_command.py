@@ -1,0 +1,212 @@
+"""`mvcap skeleton`, `mvcap eval --keypoints` and `mvcap ingest --masks segmentation` run from
+the command line on a small synthetic human (8 cameras at 640x480, frames 0-1: MediaPipe finds
+the capsule body in half of these views, none at lower resolutions) with its true joints, and
+the segmentation on one frame of the real uu recording. The detector's cases skip, with what to
+install, where the ``pose`` extra is missing; so that they are checked there too, the missing
+extra's one-line errors are run with MediaPipe hidden. The other bad input is in
+tests/test_bad_input.py."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+
+import numpy as np
+import pytest
+
+from data_tools.capture.load import load_capture
+from data_tools.cli import main
+from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available
+from data_tools.files.images import read_image
+from data_tools.files.skeleton import read_skeleton
+from data_tools.files.track import read_track
+
+NO_POSE = pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {INSTALL}")
+HELD_OUT = "cam00"  # detected at frame 0; the other 7 views still place every joint
+
+
+@pytest.fixture(scope="module")
+def human(tmp_path_factory):
+    """The humanoid without its skeleton.json (its truth stays in ground_truth/joints.json)."""
+    root = tmp_path_factory.mktemp("skeleton") / "cap"
+    args = ["synth", "humanoid", str(root), "--frames", "0:2", "--cameras", "8"]
+    assert main([*args, "--resolution", "640x480", "--quiet"]) == 0
+    (root / "skeleton.json").unlink()
+    return root
+
+
+@pytest.fixture
+def capture(human, tmp_path):
+    copy = tmp_path / "cap"
+    shutil.copytree(human, copy)
+    return copy
+
+
+@pytest.fixture(scope="module")
+def keypoint_capture(human, tmp_path_factory):
+    """The humanoid with the keypoints method's skeleton, ``HELD_OUT`` left out of the fit."""
+    copy = tmp_path_factory.mktemp("keypoints") / "cap"
+    shutil.copytree(human, copy)
+    if mediapipe_available():
+        assert main(["skeleton", str(copy), "--exclude", HELD_OUT]) == 0
+    return copy
+
+
+def joint_errors(capture) -> tuple[np.ndarray, float]:
+    """Per joint, metres from the truth at frame 0; and the edge of the hull it was fitted to."""
+    fitted = read_skeleton(capture / "skeleton.json")
+    truth = read_track(capture / "ground_truth" / "joints.json")
+    assert list(fitted.names) == list(truth.joints)
+    edge = json.loads((capture / "skeleton_fit.json").read_text())["hull_edge_m"]
+    return np.linalg.norm(fitted.positions - truth.positions_of("000000"), axis=1), edge
+
+
+def one_line_error(capsys, command: str) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"mvcap {command}: error: "), err
+    return err[0]
+
+
+def assert_picture(capture, cameras: int) -> None:
+    """skeleton.png: a mosaic of every camera's view, drawn on (not the bare images)."""
+    picture = read_image(capture / "skeleton.png")
+    image = read_image(next((capture / "images" / "cam00").iterdir()))
+    assert picture.ndim == 3 and picture.size >= cameras * image.size / 4
+
+
+def test_the_hull_method_fits_the_human_and_keeps_an_old_skeleton_without_force(capture, capsys):
+    (capture / "skeleton.json").write_text("precious")
+    assert main(["skeleton", str(capture), "--method", "hull"]) == 1
+    assert "skeleton.json: exists (--force replaces it)" in one_line_error(capsys, "skeleton")
+    assert (capture / "skeleton.json").read_text() == "precious"
+    assert not (capture / "skeleton.png").exists()
+
+    assert main(["skeleton", str(capture), "--method", "hull", "--force"]) == 0
+    assert "hull on 8 cameras" in capsys.readouterr().out
+    error, edge = joint_errors(capture)
+    # the template has the humanoid's proportions: measured 0.53 edges mean, 2.1 the worst
+    assert error.mean() < edge and error.max() < 3 * edge, (error.round(3), edge)
+    record = json.loads((capture / "skeleton_fit.json").read_text())
+    assert record["method"] == "hull" and record["frame"] == "000000"
+    assert record["up"] == [0.0, 0.0, 1.0] and len(record["cameras"]) == 8
+    assert_picture(capture, 8)
+
+
+@NO_POSE
+def test_the_keypoints_method_places_every_joint_near_the_truth(keypoint_capture):
+    error, edge = joint_errors(keypoint_capture)
+    # MediaPipe on capsule renderings, 4 of the 7 views detecting: measured 1.0 edges mean
+    # (1.6 cm), the left elbow 2.9 edges
+    assert error.mean() < 1.5 * edge and error.max() < 5 * edge, (error.round(3), edge)
+    record = json.loads((keypoint_capture / "skeleton_fit.json").read_text())
+    assert record["method"] == "keypoints" and record["excluded"] == [HELD_OUT]
+    assert HELD_OUT not in record["cameras"] and len(record["cameras"]) == 7
+    assert_picture(keypoint_capture, 8)
+
+
+@NO_POSE
+def test_eval_keypoints_scores_a_track_in_the_held_out_camera(keypoint_capture, tmp_path, capsys):
+    """The true joints score a few pixels per joint; moved 20 cm across the held-out camera's
+    view, each joint scores about the projected move more."""
+    truth = json.loads((keypoint_capture / "ground_truth" / "joints.json").read_text())
+    camera = load_capture(keypoint_capture).camera(HELD_OUT)
+    across = 0.2 * camera.R[0]  # along the image's x axis
+    medians = {}
+    for name, offset in (("true", np.zeros(3)), ("moved", across)):
+        out = tmp_path / name
+        out.mkdir()
+        track = json.loads(json.dumps(truth))
+        for frame in track["frames"]:
+            frame["positions"] = (np.array(frame["positions"]) + offset).tolist()
+        (out / "track.json").write_text(json.dumps(track))
+        argv = ["eval", str(out), "--keypoints", "--capture", str(keypoint_capture)]
+        assert main(argv) == 0
+        assert f"keypoints {HELD_OUT}: median over joints" in capsys.readouterr().out
+        result = json.loads((out / "eval_keypoints.json").read_text())
+        assert result["frames"] == 2 and list(result["cameras"]) == [HELD_OUT]
+        table = result["cameras"][HELD_OUT]
+        assert list(table) == truth["joints"]
+        medians[name] = {j: v["median_px"] for j, v in table.items() if v["frames"]}
+        assert sorted(p.name for p in (out / "keypoints").iterdir()) == [
+            f"{HELD_OUT}_000000.png",
+            f"{HELD_OUT}_000001.png",
+        ]
+    scored = list(medians["true"])
+    assert len(scored) >= 8, medians
+    assert np.median(list(medians["true"].values())) < 15, medians  # measured 9.4 px
+    uv, _ = camera.project(np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0] + across]))
+    shift = np.linalg.norm(uv[1] - uv[0])
+    for joint in scored:
+        assert medians["moved"][joint] > 0.6 * shift, (joint, medians, shift)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["skeleton", "{cap}", "--method", "keypoints"],
+        ["eval", "{out}", "--keypoints", "cam01", "--capture", "{cap}"],
+        ["ingest", "{cap}", "--masks", "segmentation", "--force"],
+    ],
+    ids=["skeleton", "eval", "ingest"],
+)
+def test_without_the_pose_extra_each_command_says_what_to_install(
+    argv, capture, tmp_path, monkeypatch, capsys
+):
+    for name in ("mediapipe", "mediapipe.python", "mediapipe.python.solutions"):
+        monkeypatch.setitem(sys.modules, name, None)
+    out = tmp_path / "out"
+    out.mkdir()
+    shutil.copy(capture / "ground_truth" / "joints.json", out / "track.json")
+    masks = sorted((capture / "masks").rglob("*.png"))
+    before = [path.read_bytes() for path in masks]
+    argv = [part.format(cap=capture, out=out) for part in argv]
+    assert main(argv) == 1
+    line = one_line_error(capsys, argv[0])
+    assert "MediaPipe is not installed" in line and "make pose" in line
+    assert not (capture / "skeleton.json").exists() and not (out / "eval_keypoints.json").exists()
+    assert [path.read_bytes() for path in masks] == before
+
+
+@NO_POSE
+def test_ingest_segmentation_masks_match_background_subtraction_on_the_uu_recording(
+    tmp_path, shared_data, capsys
+):
+    """One frame of the real recording: the person-segmentation masks against those made with
+    the empty-room plate (which also hold the chair the person sits on, so the IoU is the
+    person's share of person and chair); a second ingest keeps the masks it finds."""
+    for name in ("bg", "seg"):
+        source = str(shared_data / "uu-4cam-seated")
+        calibration = ["--calibration", "alt_calib_AIsvb/{cam}_config.xml", "--link"]
+        assert main(["import-opencv", source, str(tmp_path / name), *calibration]) == 0
+    frames = ["--start", "200", "--stop", "201", "--quiet"]
+    assert main(["ingest", str(tmp_path / "bg"), *frames]) == 0
+    assert main(["ingest", str(tmp_path / "seg"), "--masks", "segmentation", *frames]) == 0
+    bg, seg = load_capture(tmp_path / "bg"), load_capture(tmp_path / "seg")
+    assert list(seg.frames) == ["000200"] and seg.has_masks
+    for cam in bg.camera_names:
+        a, b = bg.mask(cam, "000200"), seg.mask(cam, "000200")
+        assert (a & b).sum() / (a | b).sum() > 0.6, cam
+        assert (b & ~a).sum() < 0.05 * b.sum(), cam  # the person lies inside person and chair
+    masks = sorted((tmp_path / "seg" / "masks").rglob("*.png"))
+    assert len(masks) == len(bg.camera_names)
+    written = [(path.read_bytes(), path.stat().st_mtime_ns) for path in masks]
+    assert main(["ingest", str(tmp_path / "seg"), "--masks", "segmentation", *frames]) == 0
+    assert [(path.read_bytes(), path.stat().st_mtime_ns) for path in masks] == written
+    capsys.readouterr()
+    assert (
+        main(["ingest", str(tmp_path / "seg"), "--masks", "segmentation", "--start", "9999"]) == 1
+    )
+    assert "9999" in one_line_error(capsys, "ingest")
+
+
+@NO_POSE
+def test_a_person_seen_in_one_view_is_one_line_at_the_descriptor(capture, capfd):
+    """MediaPipe's own start-up notes to file descriptor 2 do not stand around the error."""
+    argv = ["skeleton", str(capture), "--exclude", "cam04,cam05,cam07"]  # cam00 alone sees one
+    assert main(argv) == 1
+    lines = capfd.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert "the pose detector found a person in 1 of 5 views" in lines[0]
+    assert "(try --method hull)" in lines[0]
+    assert not (capture / "skeleton.json").exists()
