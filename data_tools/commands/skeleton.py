@@ -23,7 +23,9 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--template",
         default="human",
-        help="hull method: 'human' or a skeleton.json standing along its +Z (default human)",
+        help="'human' or a skeleton.json standing along its +Z with rough bone lengths: the "
+        "hull method fits it, the keypoints method places pelvis, chest and neck as it has "
+        "them (default human)",
     )
     p.add_argument("--up", default="auto", help="hull method: up axis, auto or +z, -y, ...")
     p.add_argument("--exclude", default="", help="cameras to leave out of the fit: cam1,cam2")

@@ -5,22 +5,23 @@ Landmarks (the person's own left and right): 0 nose, 1-3 left eye (inner, centre
 19/20 index and 21/22 thumb knuckles, 23/24 hips, 25/26 knees, 27/28 ankles, 29/30 heels,
 31/32 foot tips (odd: left, even: right, after the face).
 
-Each joint is a weighted mean of landmarks (:data:`JOINT_WEIGHTS`), which holds for 3D points
+Each joint is a weighted mean of landmarks (:func:`joint_weights`), which holds for 3D points
 and, to first order, for their projections. The head is the ears' midpoint; the hand the mean
-of the wrist and the index and pinky knuckles (the palm's centre); the pelvis the hips'
-midpoint raised 31 % of the way to the shoulders' midpoint and the chest 74 %; the neck 57 %
-of the way from the shoulders' midpoint to the ears' (where the template, tracking/human.py,
-has them). Hips, knees, ankles, shoulders and
-elbows are the landmarks of the same name. The neck, chest and pelvis of a detector are not
-where the synthetic humanoid puts them (its spine is a segment through the capsules' axes):
-docs/skeleton.md measures what that costs.
+of the wrist and the index and pinky knuckles (the palm's centre). The pelvis, chest and neck,
+which no landmark marks, are put where a template skeleton has them (:func:`spine_shares`):
+the pelvis and chest a share of the way from the hips' midpoint to the shoulders', the neck a
+share of the way from the shoulders' midpoint to the head; mvcap's human (tracking/human.py)
+has them at 31 %, 74 % and 57 %, the BVH scenes' rigs at about 4 %, 26 % and 29 %. Hips,
+knees, ankles, shoulders and elbows are the landmarks of the same name. docs/skeleton.md
+measures what the definitions cost.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from tracking.human import NAMES
+from tracking.human import NAMES, human_template
+from tracking.skeleton import Skeleton
 
 _PAIRS = [(1, 4), (2, 5), (3, 6), (7, 8), (9, 10)] + [(k, k + 1) for k in range(11, 33, 2)]
 MIRROR = np.arange(33)
@@ -33,15 +34,36 @@ def _between(a: dict, b: dict, share: float) -> dict:
     return {k: (1 - share) * w for k, w in a.items()} | {k: share * w for k, w in b.items()}
 
 
-def _weights() -> np.ndarray:
-    """``(16, 33)``: each joint as a weighted mean of landmarks (rows sum to 1)."""
+def spine_shares(template: Skeleton) -> dict[str, float]:
+    """Where ``template`` (mvcap's 16 human joints) has its pelvis and chest along the line
+    from its hips' midpoint to its shoulders' (0 at the hips, 1 at the shoulders), and its
+    neck along the line from its shoulders' midpoint to its head: the projections' shares."""
+    at = dict(zip(template.names, template.positions))
+    hips = 0.5 * (at["l_hip"] + at["r_hip"])
+    shoulders = 0.5 * (at["l_shoulder"] + at["r_shoulder"])
+
+    def share(joint: str, start: np.ndarray, end: np.ndarray) -> float:
+        line = end - start
+        return float((at[joint] - start) @ line / max(line @ line, 1e-12))
+
+    return {
+        "pelvis": share("pelvis", hips, shoulders),
+        "chest": share("chest", hips, shoulders),
+        "neck": share("neck", shoulders, at["head"]),
+    }
+
+
+def joint_weights(template: Skeleton | None = None) -> np.ndarray:
+    """``(16, 33)``: each joint as a weighted mean of landmarks (rows sum to 1), the spine's
+    joints placed as in ``template`` (default: mvcap's human)."""
+    shares = spine_shares(template or human_template()[0])
     direct = {"shoulder": (11, 12), "elbow": (13, 14), "hip": (23, 24), "knee": (25, 26)}
     direct |= {"ankle": (27, 28)}
     shoulders, ears, hips = {11: 0.5, 12: 0.5}, {7: 0.5, 8: 0.5}, {23: 0.5, 24: 0.5}
     table = {"head": ears}
-    table["neck"] = _between(shoulders, ears, 0.57)
-    table["pelvis"] = _between(hips, shoulders, 0.31)
-    table["chest"] = _between(hips, shoulders, 0.74)
+    table["neck"] = _between(shoulders, ears, shares["neck"])
+    table["pelvis"] = _between(hips, shoulders, shares["pelvis"])
+    table["chest"] = _between(hips, shoulders, shares["chest"])
     for part, (left, right) in direct.items():
         table[f"l_{part}"], table[f"r_{part}"] = {left: 1.0}, {right: 1.0}
     table["l_hand"] = {15: 1 / 3, 17: 1 / 3, 19: 1 / 3}
@@ -53,18 +75,18 @@ def _weights() -> np.ndarray:
     return weights
 
 
-JOINT_WEIGHTS = _weights()
+JOINT_WEIGHTS = joint_weights()
 # Joints that are landmarks themselves (no mean of distant landmarks): scored in 2D.
 DIRECT_JOINTS = tuple(
     n for n in NAMES if n.split("_")[-1] in ("shoulder", "elbow", "hip", "knee", "ankle")
 )
 
 
-def joints_from_landmarks(landmarks: np.ndarray) -> np.ndarray:
-    """``(..., 16, D)`` joint positions from ``(..., 33, D)`` landmarks (3D points or pixels);
-    NaN where a landmark a joint needs is NaN."""
-    used = JOINT_WEIGHTS > 0
-    out = np.einsum("jk,...kd->...jd", JOINT_WEIGHTS, np.nan_to_num(landmarks))
+def joints_from_landmarks(landmarks: np.ndarray, weights: np.ndarray = JOINT_WEIGHTS) -> np.ndarray:
+    """``(..., 16, D)`` joint positions from ``(..., 33, D)`` landmarks (3D points or pixels)
+    by ``weights`` (:func:`joint_weights`); NaN where a landmark a joint needs is NaN."""
+    used = weights > 0
+    out = np.einsum("jk,...kd->...jd", weights, np.nan_to_num(landmarks))
     missing = np.einsum("jk,...k->...j", used.astype(float), np.isnan(landmarks).any(-1)) > 0
     out[missing] = np.nan
     return out

@@ -45,30 +45,38 @@ def mediapipe_available() -> bool:
 
 class _MediaPipePose:
     """MediaPipe Pose on single images (``static_image_mode``: no tracking between calls), a
-    context manager that releases the graph."""
+    context manager that releases the graph.
+
+    Each model TensorFlow Lite starts (the detector at the first call, the landmarker at the
+    first person found) writes C++ notes (the XNNPACK delegate, absl's "before InitializeLog"
+    warning, the feedback manager) to file descriptor 2 whatever GLOG_minloglevel says, some
+    from the graph's own threads after a call has returned; they would stand around a
+    command's one-line error. So that descriptor is silenced while the graph is open as a
+    context manager (its users write nothing there meanwhile), else during each call."""
 
     def __init__(self, **options):
         solutions = require_mediapipe()
         self._pose = solutions.pose.Pose(
             static_image_mode=True, min_detection_confidence=0.3, **options
         )
-        self._started = False
+        self._silenced = None
 
     def __enter__(self):
+        self._silenced = _descriptor_2_silenced()
+        self._silenced.__enter__()
         return self
 
     def __exit__(self, *exc):
-        self._pose.close()
+        try:
+            self._pose.close()
+        finally:
+            self._silenced.__exit__(None, None, None)
+            self._silenced = None
 
     def _process(self, image: np.ndarray):
-        """MediaPipe's result for an ``(H, W, 3) uint8`` RGB image. The first call starts
-        TensorFlow Lite, whose C++ start-up notes (the XNNPACK delegate, absl's "before
-        InitializeLog" warning, the feedback manager) go to file descriptor 2 whatever
-        GLOG_minloglevel says; they would stand around a command's one-line error."""
-        with contextlib.nullcontext() if self._started else _descriptor_2_silenced():
-            result = self._pose.process(np.ascontiguousarray(image))
-        self._started = True
-        return result
+        """MediaPipe's result for an ``(H, W, 3) uint8`` RGB image."""
+        with contextlib.nullcontext() if self._silenced else _descriptor_2_silenced():
+            return self._pose.process(np.ascontiguousarray(image))
 
 
 @contextlib.contextmanager

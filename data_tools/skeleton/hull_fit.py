@@ -114,7 +114,8 @@ def fit_template(
     is the same seen from the front and from the back; its knees are not); each arm is then
     started again on its own from the arm starts, kept where the residual falls; the result
     is fitted at the hull's own sampling."""
-    template, radii = _scaled(template, radii, mesh, up)
+    human = set(LIMB_JOINTS) <= set(template.names)
+    template, radii = _scaled(_facing_front(template) if human else template, radii, mesh, up)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     tracker = _tracker(template, radii, _SEARCH_COARSENING * edge)
     every = _SEARCH_COARSENING**2
@@ -123,7 +124,6 @@ def fit_template(
     for heading in np.arange(options.headings) * 360.0 / options.headings:
         start = _start(tracker.space, mesh, up, float(heading))
         fits[f"{heading:g} template"] = tracker.fit_from(observation, start)
-    human = set(LIMB_JOINTS) <= set(template.names)
     for stage, count in (("arms", 4), ("legs", 3)) if human else ():
         for key in sorted(fits, key=lambda k: fits[k][1])[:count]:
             for name, limbs in LIMB_STARTS.items():
@@ -225,6 +225,16 @@ def _knees_forward(space: PoseSpace, pose: Pose, up: np.ndarray) -> int:
         bent = np.arccos(np.clip(thigh @ shin, -1, 1)) > _KNEE_BEND
         count += int(bent and (shin - (shin @ thigh) * thigh) @ facing > 0)
     return count
+
+
+def _facing_front(template: Skeleton) -> Skeleton:
+    """A human template turned about +Z so that its left hip lies on +X of its right one: the
+    frame (facing -Y) :data:`LIMB_STARTS` are written in (a skeleton.json of a recorded frame
+    faces wherever its subject did)."""
+    names, at = list(template.names), template.positions
+    across = at[names.index("l_hip")] - at[names.index("r_hip")]
+    turn = Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
+    return Skeleton(template.names, template.parents, at @ turn.T)
 
 
 def _tracker(template: Skeleton, radii: np.ndarray, edge: float) -> Tracker:

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from data_tools.detect.landmarks import MIRROR, joints_from_landmarks
+from data_tools.detect.landmarks import MIRROR, joint_weights, joints_from_landmarks
 from data_tools.detect.mediapipe_models import PoseDetector
 from data_tools.errors import CaptureError
 from recon.camera import Camera
@@ -37,10 +37,14 @@ def keypoint_skeleton(
     cameras: list[Camera],
     detections: Detections,
     options: TriangulationOptions | None = None,
+    template: Skeleton | None = None,
 ) -> tuple[Skeleton, Triangulated]:
     """The human skeleton (metres) from ``detections`` in the views of ``cameras``, and the
-    triangulation it came from."""
+    triangulation it came from; the joints no landmark marks (pelvis, chest, neck, and a lost
+    leaf) are put where ``template`` (mvcap's 16 human joints; default: mvcap's human) has
+    them relative to the others."""
     options = options or TriangulationOptions()
+    template = template or human_template()[0]
     found = (detections.confidence >= options.min_confidence).sum(axis=1)
     if (found > 0).sum() < 2:
         raise CaptureError(
@@ -48,7 +52,8 @@ def keypoint_skeleton(
             "the keypoints method needs two (try --method hull)"
         )
     result = triangulate(cameras, detections.uv, detections.confidence, options, MIRROR)
-    joints = _leaves_filled(joints_from_landmarks(result.points))
+    joints = joints_from_landmarks(result.points, joint_weights(template))
+    joints = _leaves_filled(joints, template.positions)
     lost = [NAMES[j] for j in np.flatnonzero(~np.isfinite(joints).all(axis=1))]
     if lost:
         raise CaptureError(
@@ -62,12 +67,12 @@ def _parents() -> list[int]:
     return [-1 if PARENTS[n] is None else NAMES.index(PARENTS[n]) for n in NAMES]
 
 
-def _leaves_filled(joints: np.ndarray) -> np.ndarray:
-    """``(16, 3)`` with a lost hand, ankle or head put where the template has it: its bone
-    continues the parent's bone, with the template's length ratio to it (a small, fast hand
-    is the landmark detectors lose first; the body fit then finds it on the hull)."""
-    template, _ = human_template()
-    parents, rest = _parents(), template.positions
+def _leaves_filled(joints: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """``(16, 3)`` with a lost hand, ankle or head put where the template (joints ``rest``)
+    has it: its bone continues the parent's bone, with the template's length ratio to it (a
+    small, fast hand is the landmark detectors lose first; the body fit then finds it on the
+    hull)."""
+    parents = _parents()
     joints = joints.copy()
     for j in range(len(NAMES)):
         p = parents[j]

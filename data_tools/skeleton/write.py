@@ -23,7 +23,7 @@ from data_tools.skeleton.hull_fit import (
 from data_tools.skeleton.overlay import overlay_mosaic
 from recon.mesh import Mesh
 from tracking.body_fit import BodyFitOptions, fit_body_to_surface
-from tracking.human import human_template
+from tracking.human import NAMES, human_template
 from tracking.model import mesh_resolution
 from tracking.skeleton import Skeleton
 
@@ -38,7 +38,8 @@ class SkeletonOptions:
         fitted to the visual hull by the tracker).
     frame: the frame to fit (``None``: the capture's first, where tracking starts).
     template: ``None`` (mvcap's human) or a skeleton.json, standing along its own +Z, with
-        rough bone lengths (``hull`` only).
+        rough bone lengths: the hull method fits it; the keypoints method (which needs mvcap's
+        16 human joints) places the pelvis, chest and neck as it has them.
     exclude: cameras left out of the fit (to score the result on them).
     hull: the hull method's starts; ``body``: the final fit of joints and radii to the hull.
     """
@@ -53,8 +54,6 @@ class SkeletonOptions:
     def __post_init__(self):
         if self.method not in METHODS:
             raise CaptureError(f"method {self.method!r}: expected one of {', '.join(METHODS)}")
-        if self.template is not None and self.method != "hull":
-            raise CaptureError("template: only the hull method takes a template")
 
 
 def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> dict:
@@ -102,12 +101,17 @@ def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:
 
 def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
     """The skeleton the body fit starts from, its radii and what the method measured."""
+    template, radii = template_body(options.template)
     if options.method == "keypoints":
         from data_tools.skeleton.keypoints import detect_views, keypoint_skeleton
 
+        if not _is_human(template):
+            raise CaptureError(
+                f"--template {options.template}: the keypoints method needs mvcap's 16 human "
+                f"joints ({', '.join(NAMES)}); use --method hull for other skeletons"
+            )
         detections = detect_views(views.images)
-        skeleton, result = keypoint_skeleton(views.cameras, detections)
-        template, radii = human_template()
+        skeleton, result = keypoint_skeleton(views.cameras, detections, template=template)
         radii = radii * _stature(skeleton) / _stature(template)
         errors = np.where(result.inliers, result.errors, np.nan)
         return (
@@ -120,11 +124,6 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
                 },
             },
         )
-    if options.template is None:
-        template, radii = human_template()
-    else:
-        template = read_skeleton(options.template)
-        radii = template_radii(template)
     up = up_direction(mesh, views.cameras, options.hull.up)
     fit = fit_template(template, radii, mesh, up, options.hull)
     scale = _stature(fit.skeleton) / max(_stature(template), 1e-9)
@@ -138,6 +137,25 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
             "rms_m_by_start": fit.rms_by_start,
         },
     )
+
+
+def template_body(path: Path | None) -> tuple[Skeleton, np.ndarray]:
+    """The template skeleton and its ``(B,)`` bone radii (metres): mvcap's human; or the
+    skeleton.json at ``path``, whose radii are the human's scaled to its stature when it has
+    mvcap's human joints (a body's thickness is not a share of its bones: the BVH rigs' chest
+    sits 11 cm above the pelvis), else a share of each bone's length."""
+    if path is None:
+        return human_template()
+    template = read_skeleton(path)
+    if not _is_human(template):
+        return template, template_radii(template)
+    human, radii = human_template()
+    return template, radii * _stature(template) / _stature(human)
+
+
+def _is_human(skeleton: Skeleton) -> bool:
+    human, _ = human_template()
+    return list(skeleton.names) == list(NAMES) and list(skeleton.parents) == list(human.parents)
 
 
 def _stature(skeleton: Skeleton) -> float:

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
 from data_tools.skeleton.hull_fit import fit_template
@@ -86,6 +87,29 @@ def test_a_chair_is_left_out_of_the_model_and_its_points_get_no_weight(human):
     assert len(model.surroundings) == len(seat)
     assert not model.subject_points(seat + [0, 0, 0.005]).any()
     assert model.subject_points(mesh.vertices).mean() > 0.99
+
+
+def test_the_spine_joints_follow_the_template():
+    """The pelvis, chest and neck from landmarks sit where the template has them along the
+    hips-shoulders and shoulders-head lines: the human's 31/74/57 %, or a rig's own."""
+    human, _ = human_template()
+    at = {name: i for i, name in enumerate(human.names)}
+    landmarks = np.random.default_rng(1).normal(size=(33, 3))
+    hips, shoulders = landmarks[[23, 24]].mean(axis=0), landmarks[[11, 12]].mean(axis=0)
+    joints = joints_from_landmarks(landmarks)
+    assert np.allclose(joints[at["chest"]], hips + 0.7407 * (shoulders - hips), atol=1e-3)
+    rig = human.positions.copy()  # a BVH rig's: the pelvis at the hips, the chest 11 cm over
+    rig[at["pelvis"]] = rig[[at["l_hip"], at["r_hip"]]].mean(axis=0) + [0.0, 0.0, 0.02]
+    rig[at["chest"]] = rig[at["pelvis"]] + [0.0, 0.02, 0.11]
+    shares = spine_shares(Skeleton(human.names, human.parents, rig))
+    joints = joints_from_landmarks(
+        landmarks, joint_weights(Skeleton(human.names, human.parents, rig))
+    )
+    assert np.allclose(joints[at["chest"]], hips + shares["chest"] * (shoulders - hips))
+    assert np.allclose(joints[at["pelvis"]], hips + shares["pelvis"] * (shoulders - hips))
+    assert 0.2 < shares["chest"] < 0.3 and 0.0 < shares["pelvis"] < 0.05, shares
+    ears = landmarks[[7, 8]].mean(axis=0)
+    assert np.allclose(joints[at["neck"]], shoulders + shares["neck"] * (ears - shoulders))
 
 
 def test_without_the_pose_extra_the_detector_says_what_to_install(monkeypatch):

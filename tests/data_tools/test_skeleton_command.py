@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import subprocess
 import sys
 
 import numpy as np
@@ -201,12 +202,15 @@ def test_ingest_segmentation_masks_match_background_subtraction_on_the_uu_record
 
 
 @NO_POSE
-def test_a_person_seen_in_one_view_is_one_line_at_the_descriptor(capture, capfd):
-    """MediaPipe's own start-up notes to file descriptor 2 do not stand around the error."""
+def test_a_person_seen_in_one_view_is_one_line_from_the_process(capture):
+    """MediaPipe's own notes to file descriptor 2 (some written by its threads) do not stand
+    around the error: run as a user runs it, in a process of its own."""
     argv = ["skeleton", str(capture), "--exclude", "cam04,cam05,cam07"]  # cam00 alone sees one
-    assert main(argv) == 1
-    lines = capfd.readouterr().err.strip().splitlines()
-    assert len(lines) == 1, lines
+    result = subprocess.run(
+        [sys.executable, "-m", "data_tools.cli", *argv], capture_output=True, text=True
+    )
+    lines = result.stderr.strip().splitlines()
+    assert result.returncode == 1 and len(lines) == 1, result.stderr
     assert "the pose detector found a person in 1 of 5 views" in lines[0]
     assert "(try --method hull)" in lines[0]
     assert not (capture / "skeleton.json").exists()
