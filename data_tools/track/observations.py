@@ -1,9 +1,14 @@
 """What the tracker reads from meshes: the model from the first frame's, an observation from
-each later one, and which frames a folder of meshes covers."""
+each later one (without the parts away from the subject), and which frames a folder of meshes
+covers."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
 from data_tools.capture.load import Capture
 from data_tools.errors import CaptureError
@@ -12,7 +17,9 @@ from recon.mesh import Mesh
 from recon.mesh_io import read_ply
 from tracking.errors import TrackingError
 from tracking.model import SkinBoneModel, build_model
+from tracking.neighbours import KnnIndex
 from tracking.observation import Observation
+from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
 from tracking.template import TemplateOptions
 from tracking.tracker import METHODS, TrackOptions
@@ -67,17 +74,51 @@ def model_from_mesh(
         raise TrackingError(f"model from the first frame's mesh: {exc}") from None
 
 
-def load_observation(path: Path, options: TrackOptions) -> tuple[Observation | None, str]:
-    """The frame's observation, or ``None`` and why it cannot be used (no file, empty,
-    unreadable). A mesh without ``zncc`` for a method that needs it stays an error: it is the
-    wrong kind of input for the whole run, not one bad frame."""
+def load_mesh(path: Path) -> tuple[Mesh | None, str]:
+    """The frame's mesh, or ``None`` and why it cannot be used (no file, empty, unreadable).
+    A mesh without ``zncc`` for a method that needs it stays an error
+    (:func:`observation_from_mesh`): it is the wrong kind of input for the whole run, not one
+    bad frame."""
     if not path.is_file():
         return None, "no mesh"
     try:
-        mesh = read_mesh(path)
+        return read_mesh(path), ""
     except (CaptureError, ReconError) as exc:
         return None, str(exc).removeprefix(f"{path}: ")
-    return observation_from_mesh(mesh, path, options), ""
+
+
+# Of the model's size (its box's diagonal at the first frame; 19 cm for a standing adult):
+# how far a connected part of a later mesh may lie from the body at the previous frame and
+# still be the subject's (a limb cut off by the reconstruction, a fast hand at 30 frames per
+# second); the visual hull of four cameras puts phantom parts 0.3-1 m away (docs/skeleton.md).
+REACH_SHARE = 0.1
+
+
+def near_the_subject(
+    mesh: Mesh, model: SkinBoneModel, pose: Pose, space: PoseSpace | None = None
+) -> Mesh:
+    """``mesh`` without its connected parts of which no vertex comes within a tenth of the
+    model's size (:data:`REACH_SHARE`) of the model posed at ``pose`` (the previous frame's);
+    unchanged when that would leave nothing."""
+    labels = _parts(mesh)
+    space = space or PoseSpace(model.skeleton)
+    posed, _ = model.posed(*space.bone_transforms(pose))
+    _, distance = KnnIndex(posed).nearest(mesh.vertices)
+    size = float(np.linalg.norm(model.vertices.max(axis=0) - model.vertices.min(axis=0)))
+    near = np.zeros(labels.max() + 1, bool)
+    near[labels[distance <= REACH_SHARE * size]] = True
+    keep = near[labels]
+    if keep.all() or not keep.any():
+        return mesh
+    return mesh.submesh(keep[mesh.faces].all(axis=1))
+
+
+def _parts(mesh: Mesh) -> np.ndarray:
+    """``(N,) int``: the connected part of each vertex (through the faces' edges)."""
+    n, faces = mesh.n_vertices, np.asarray(mesh.faces)
+    edges = (faces.ravel(), np.roll(faces, 1, axis=1).ravel())
+    graph = coo_matrix((np.ones(faces.size), edges), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
 
 
 def observation_from_mesh(mesh: Mesh, path: Path, options: TrackOptions) -> Observation:

@@ -1,5 +1,6 @@
 """The tracking step over a sequence of meshes: the model from the first, then each frame in
-turn (weighted bidirectional ICP, Levenberg-Marquardt; see docs/tracking.md)."""
+turn (weighted bidirectional ICP, Levenberg-Marquardt; see docs/tracking.md), each later mesh
+without its parts away from the body at the previous frame (phantom volumes)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ from pathlib import Path
 
 from data_tools.track.fit import check_fit
 from data_tools.track.observations import (
-    load_observation,
+    load_mesh,
     model_from_mesh,
+    near_the_subject,
+    observation_from_mesh,
     read_mesh,
     without_surroundings,
 )
@@ -43,8 +46,14 @@ def track_sequence(
     tracker = Tracker(model, settings.options_for(model))
     tracker.on_fit = on_fit
     for frame in frames:
-        observation, reason = load_observation(folder / f"{frame}.ply", tracker.options)
-        observation = observation and without_surroundings(observation, model)
+        path = folder / f"{frame}.ply"
+        observed, reason = load_mesh(path)
+        if observed is not None and tracker.results:
+            observed = near_the_subject(observed, model, tracker.results[-1].pose, tracker.space)
+        observation = None
+        if observed is not None:
+            observation = observation_from_mesh(observed, path, tracker.options)
+            observation = without_surroundings(observation, model)
         fitted = tracker.step(observation) if observation else tracker.carry(reason)
         on_frame(frame, fitted)
     return tracker

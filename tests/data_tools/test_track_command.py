@@ -14,6 +14,7 @@ from data_tools.files.motion import AXES
 from data_tools.files.track import read_track
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply, write_ply
+from tracking.capsules import capsule_mesh
 
 FRAMES = ("000000", "000001", "000002")
 
@@ -151,3 +152,32 @@ def test_missing_meshes_are_one_line_errors(capture, tmp_path, capsys):
         "000000.ply: missing; the model is built from the capture's first frame"
         in one_line_error(capsys)
     )
+
+
+def test_a_phantom_part_away_from_the_body_is_not_fitted(capture, tmp_path, capsys):
+    """Frames 1-2 carry a second part, a capsule 0.3 m beside the body's box (the phantom
+    volume a few cameras' hull adds): left out, the track stays on the true joints."""
+    meshes = tmp_path / "meshes"
+    shutil.copytree(capture / "meshes", meshes)
+    for frame in FRAMES[1:]:
+        mesh = read_ply(meshes / f"{frame}.ply")
+        centre = mesh.vertices.mean(axis=0)
+        centre[0] = mesh.vertices[:, 0].max() + 0.4
+        points, faces = capsule_mesh(centre - [0, 0, 0.15], centre + [0, 0, 0.15], 0.1, 0.01)
+        normals = points - centre
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        zncc = np.full(len(points) + mesh.n_vertices, 0.9, dtype=np.float32)
+        both = Mesh(
+            np.vstack([mesh.vertices, points]),
+            np.vstack([mesh.faces, faces + mesh.n_vertices]),
+            np.vstack([mesh.normals, normals]),
+            {"zncc": zncc},
+        )
+        write_ply(meshes / f"{frame}.ply", both)
+    out = tmp_path / "out"
+    assert main(["track", str(capture), str(out), "--meshes", str(meshes), "--quiet"]) == 0
+    track = read_track(out / "track.json")
+    truth = read_track(capture / "ground_truth" / "joints.json")
+    edge = json.loads((out / "track.json").read_text())["tracker"]["model_edge_m"]
+    error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
+    assert np.all(error < 0.01 * edge), error
