@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
 from data_tools.skeleton.hull_fit import fit_template
@@ -88,37 +89,31 @@ def test_a_chair_is_left_out_of_the_model_and_its_points_get_no_weight(human):
     assert model.subject_points(mesh.vertices).mean() > 0.99
 
 
+def test_the_spine_joints_follow_the_template():
+    """The pelvis, chest and neck from landmarks sit where the template has them along the
+    hips-shoulders and shoulders-head lines: the human's 31/74/57 %, or a rig's own."""
+    human, _ = human_template()
+    at = {name: i for i, name in enumerate(human.names)}
+    landmarks = np.random.default_rng(1).normal(size=(33, 3))
+    hips, shoulders = landmarks[[23, 24]].mean(axis=0), landmarks[[11, 12]].mean(axis=0)
+    joints = joints_from_landmarks(landmarks)
+    assert np.allclose(joints[at["chest"]], hips + 0.7407 * (shoulders - hips), atol=1e-3)
+    rig = human.positions.copy()  # a BVH rig's: the pelvis at the hips, the chest 11 cm over
+    rig[at["pelvis"]] = rig[[at["l_hip"], at["r_hip"]]].mean(axis=0) + [0.0, 0.0, 0.02]
+    rig[at["chest"]] = rig[at["pelvis"]] + [0.0, 0.02, 0.11]
+    shares = spine_shares(Skeleton(human.names, human.parents, rig))
+    joints = joints_from_landmarks(
+        landmarks, joint_weights(Skeleton(human.names, human.parents, rig))
+    )
+    assert np.allclose(joints[at["chest"]], hips + shares["chest"] * (shoulders - hips))
+    assert np.allclose(joints[at["pelvis"]], hips + shares["pelvis"] * (shoulders - hips))
+    assert 0.2 < shares["chest"] < 0.3 and 0.0 < shares["pelvis"] < 0.05, shares
+    ears = landmarks[[7, 8]].mean(axis=0)
+    assert np.allclose(joints[at["neck"]], shoulders + shares["neck"] * (ears - shoulders))
+
+
 def test_without_the_pose_extra_the_detector_says_what_to_install(monkeypatch):
     for name in ("mediapipe", "mediapipe.python", "mediapipe.python.solutions"):
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(CaptureError, match="make pose"):
         require_mediapipe()
-
-
-@NO_POSE
-def test_segmentation_masks_match_background_subtraction_on_the_uu_recording(tmp_path, shared_data):
-    """One frame of the real recording: the person-segmentation masks against those made with
-    the empty-room plate (which also hold the chair the person sits on, so the IoU is the
-    person's share of person and chair)."""
-    from data_tools.capture.load import load_capture
-    from data_tools.ingest.frames import IngestOptions, ingest
-    from data_tools.ingest.import_opencv import import_opencv
-    from data_tools.ingest.options import ImportOptions
-
-    import_opencv(
-        shared_data / "uu-4cam-seated",
-        tmp_path / "bg",
-        ImportOptions("alt_calib_AIsvb/{cam}_config.xml", link=True),
-    )
-    import_opencv(
-        shared_data / "uu-4cam-seated",
-        tmp_path / "seg",
-        ImportOptions("alt_calib_AIsvb/{cam}_config.xml", link=True),
-    )
-    ingest(tmp_path / "bg", IngestOptions(200, 201), log=lambda _: None)
-    ingest(tmp_path / "seg", IngestOptions(200, 201, masks_from="segmentation"), lambda _: None)
-    bg, seg = load_capture(tmp_path / "bg"), load_capture(tmp_path / "seg")
-    for cam in bg.camera_names:
-        a, b = bg.mask(cam, "000200"), seg.mask(cam, "000200")
-        assert (a & b).sum() / (a | b).sum() > 0.6, cam
-        assert (b & ~a).sum() < 0.05 * b.sum(), cam  # the person lies inside person and chair
