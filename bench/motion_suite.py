@@ -24,6 +24,7 @@ from bench.common import RESULTS, save
 from data_tools.capture.load import load_capture
 from data_tools.cli import main as mvcap
 from data_tools.evaluation.measures import joint_errors
+from data_tools.files.jsonio import read_json
 from data_tools.files.track import read_track
 from data_tools.pipeline.config import Execution
 from data_tools.pipeline.run import reconstruct_capture
@@ -145,6 +146,16 @@ def table(rows: list[dict]) -> str:
     return "\n".join([head, *lines])
 
 
+def _kept_rows(path: Path, rows: list[dict]) -> list[dict]:
+    """The rows of an earlier run in ``path`` that this run did not measure again (another clip
+    or method), so that runs over some clips add to the results instead of replacing them."""
+    if not path.is_file():
+        return []
+    fresh = {(r["clip"], r["start"], r["method"]) for r in rows}
+    earlier = read_json(path).get("rows", [])
+    return [r for r in earlier if (r["clip"], r["start"], r["method"]) not in fresh]
+
+
 def main(argv: list[str]) -> None:
     p = argparse.ArgumentParser(prog="python -m bench motion_suite", description=__doc__)
     p.add_argument("--mode", choices=list(MODES), default="quick")
@@ -165,5 +176,6 @@ def main(argv: list[str]) -> None:
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(table(rows))
     name = f"motion_suite_{args.mode}_{args.start}"
+    rows = _kept_rows(RESULTS / f"{name}.json", rows) + rows
     path = save(name, {"mode": args.mode, "settings": MODES[args.mode], "rows": rows})
     print(f"saved {path}")
