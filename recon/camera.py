@@ -103,6 +103,12 @@ class Camera:
         return self.R[2].copy()
 
     @property
+    def focal(self) -> float:
+        """Mean focal length ``(fx + fy) / 2``, pixels: metres at depth ``z`` per pixel are
+        ``z / focal``."""
+        return float(0.5 * (self.K[0, 0] + self.K[1, 1]))
+
+    @property
     def projection_matrix(self) -> np.ndarray:
         """``(3, 4) float64`` ``K [R | t]`` (ignores distortion)."""
         return self.K @ np.hstack([self.R, self.t[:, None]])

@@ -76,10 +76,9 @@ def silhouette(camera: Camera, mask: np.ndarray) -> Silhouette:
             f"mask of camera {camera.name!r} is {mask.shape[1]}x{mask.shape[0]} but the camera "
             f"is {camera.width}x{camera.height}"
         )
-    focal = 0.5 * (camera.K[0, 0] + camera.K[1, 1])
     sdf = signed_distance_map(mask.astype(bool))
     radius = _image_radius(camera)
-    return Silhouette(camera, sdf, focal, _pixel_gain(camera, radius), radius)
+    return Silhouette(camera, sdf, camera.focal, _pixel_gain(camera, radius), radius)
 
 
 def signed_distance_map(mask: np.ndarray) -> np.ndarray:

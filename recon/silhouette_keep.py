@@ -106,10 +106,9 @@ class _Window:
     def around(cls, points: np.ndarray, voxel: float, camera: Camera) -> _Window:
         uv, depth = camera.project(points)
         seen = (depth > 0) & np.isfinite(uv).all(axis=1)
-        focal = 0.5 * (camera.K[0, 0] + camera.K[1, 1])
-        size = voxel * focal / np.median(depth[seen]) if seen.any() else 1.0
         if not seen.any():
-            return cls(camera, np.zeros(2, dtype=np.int64), (0, 0), size)
+            return cls(camera, np.zeros(2, dtype=np.int64), (0, 0), 1.0)
+        size = voxel * camera.focal / np.median(depth[seen])
         margin = int(np.ceil(2 * size)) + 1
         low = np.maximum(np.floor(uv[seen].min(axis=0)).astype(np.int64) - margin, 0)
         high = np.minimum(

@@ -136,9 +136,7 @@ def auto_voxel_size(
     The footprint of a camera is its distance to ``centre`` ``(3,)`` divided by its mean focal
     length, the width a pixel covers there.
     """
-    footprints = [
-        np.linalg.norm(cam.centre - centre) / (0.5 * (cam.K[0, 0] + cam.K[1, 1])) for cam in cameras
-    ]
+    footprints = [np.linalg.norm(cam.centre - centre) / cam.focal for cam in cameras]
     return float(pixels_per_voxel * np.median(footprints))
 
 
