@@ -1,19 +1,26 @@
-"""Joint positions and capsule radii fitted to a surface: the bones onto its medial axis.
+"""Joint positions and capsule radii fitted to a subject's silhouettes: the bones onto its
+medial axis.
 
-Given a skeleton near a subject and the subject's surface (a visual hull), every surface point
-is labelled by the capsule surface it lies nearest to, and the joints ``X (J, 3)`` and radii
+Every silhouette's outline, seen from its camera, is a set of rim rays: lines of sight that
+touch the subject and do not enter it. Given a skeleton near the subject, every rim ray is
+labelled by the capsule surface it passes nearest to, and the joints ``X (J, 3)`` and radii
 ``r (B,)`` minimise
 
-    sum_v rho((|v - seg_b(v)(X)| - r_b(v)) / e) + sum_j |X_j - X0_j|^2 / s^2
+    sum_i rho((d(ray_i, seg_b(i)(X)) - r_b(i)) / e) + sum_j |X_j - X0_j|^2 / s^2
 
-with ``rho`` the soft L1 loss (points of the surface that belong to no bone, a chair, weigh
-like a distance of about ``e``, not its square), ``e`` the surface's sampling and ``s`` how far
-the starting joints may be trusted (only where the surface does not decide, as along a straight
-limb, does the start keep the joint); no joint moves more than ``3 s`` along an axis, no radius
-grows past 1.5 times the one it starts from (a visual hull is fatter than the body where
-cameras are few, and a capsule that swallowed a neighbour's surface or a chair would). Labels are
-found again from the fitted body a few times. Unlike the tracker's fit, bone lengths change:
-this is what makes a template or a detector's joints the subject's own.
+with ``d`` the distance between a line and a segment, ``rho`` the soft L1 loss (rays that
+belong to no bone, the outline of a chair, weigh like a distance of about ``e``, not its
+square), ``e`` the rays' spacing at the subject and ``s`` how far the starting joints may be
+trusted (only where the outlines do not decide, as along a straight limb, does the start keep
+the joint); no joint moves more than ``3 s`` along an axis, no radius grows past 1.5 times the
+one it starts from (a capsule that swallowed a neighbour's outline or a chair would). Labels
+are found again from the fitted body a few times. Unlike the tracker's fit, bone lengths
+change: this is what makes a template or a detector's joints the subject's own.
+
+Rays, not the visual hull's surface: with few cameras the hull is much larger than the body
+(on the 4-camera recordings three to four times the template body's volume), and capsules
+fitted to its surface follow its phantom corners (a pelvis 17 cm off); a rim ray holds the
+body only where a camera actually sees its edge.
 """
 
 from __future__ import annotations
@@ -23,21 +30,21 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
-from tracking.capsules import segment_distances
+from tracking.capsules import line_segment_distances
 from tracking.errors import TrackingError
 from tracking.skeleton import Skeleton
 
 _RELABELS = 3
 _MAX_MOVE = 3.0  # priors: no joint moves farther than this from its start along any axis
-_MAX_RADIUS = 1.5  # times the radius it starts from (or the sampling): a hull is fatter
+_MAX_RADIUS = 1.5  # times the radius it starts from (or the rays' spacing)
 
 
 @dataclass(frozen=True)
 class BodyFitOptions:
     """Attributes:
     prior: how far (metres) the starting joints are trusted, ``s`` above.
-    reach: surface points farther than this many radii from their capsule's surface are left
-        out of a round (they are not the bone's: another body part out of place, a chair).
+    reach: rim rays farther than this many radii from their capsule's surface are left out
+        of a round (they are not the bone's: another body part out of place, a chair).
     """
 
     prior: float = 0.05
@@ -50,46 +57,57 @@ class BodyFitOptions:
             raise TrackingError(f"reach {self.reach}: must be > 0 (radii)")
 
 
-def fit_body_to_surface(
+def fit_body_to_rims(
     skeleton: Skeleton,
     radii: np.ndarray,
-    points: np.ndarray,
-    edge: float,
+    origins: np.ndarray,
+    directions: np.ndarray,
+    spacing: float,
     options: BodyFitOptions = BodyFitOptions(),
 ) -> tuple[Skeleton, np.ndarray]:
-    """The skeleton's joints and its ``(B,)`` capsule radii (metres) fitted to ``points``
-    ``(N, 3)`` (metres) sampled ``edge`` metres apart."""
+    """The skeleton's joints and its ``(B,)`` capsule radii (metres) fitted to the rim rays
+    ``origins + t directions`` (``(N, 3)`` each, unit directions, metres) that pass
+    ``spacing`` metres apart at the subject."""
     if len(radii) != len(skeleton.bones):
         raise TrackingError(f"{len(skeleton.bones)} bones need {len(skeleton.bones)} radii")
+    if len(origins) == 0:
+        raise TrackingError("no rim rays: the silhouettes are empty")
     start = skeleton.positions.copy()
     joints, radii = start.copy(), np.asarray(radii, dtype=np.float64).copy()
-    limits = _MAX_RADIUS * np.maximum(radii, edge)
+    limits = _MAX_RADIUS * np.maximum(radii, spacing)
     bones = skeleton.bones
     for _ in range(_RELABELS):
-        surface = segment_distances(points, joints[bones]) - radii
+        surface = _all_distances(origins, directions, joints[bones]) - radii
         labels = np.argmin(np.abs(surface), axis=1)
-        near = np.abs(surface[np.arange(len(points)), labels]) <= options.reach * radii[labels]
-        solution = _solve(
-            joints, radii, limits, start, points[near], labels[near], bones, edge, options
-        )
+        near = np.abs(surface[np.arange(len(origins)), labels]) <= options.reach * radii[labels]
+        rays = origins[near], directions[near], labels[near]
+        solution = _solve(joints, radii, limits, start, rays, bones, spacing, options)
         joints, radii = solution[: joints.size].reshape(-1, 3), solution[joints.size :]
     return Skeleton(skeleton.names, skeleton.parents, joints), radii
 
 
-def _solve(joints, radii, limits, start, points, labels, bones, edge, options) -> np.ndarray:
+def _all_distances(origins, directions, segments) -> np.ndarray:
+    """``(N, B)`` distance of every line to every segment ``(B, 2, 3)``."""
+    return np.stack(
+        [line_segment_distances(origins, directions, a, b) for a, b in segments], axis=1
+    )
+
+
+def _solve(joints, radii, limits, start, rays, bones, spacing, options) -> np.ndarray:
     n = joints.size
+    origins, directions, labels = rays
 
     def residuals(x):
         X, r = x[:n].reshape(-1, 3), x[n:]
-        a, c = X[bones[labels, 0]], X[bones[labels, 1]]
-        ac = c - a
-        s = np.clip(np.einsum("ij,ij->i", points - a, ac) / np.einsum("ij,ij->i", ac, ac), 0, 1)
-        distance = np.linalg.norm(points - a - s[:, None] * ac, axis=1)
-        return np.concatenate([(distance - r[labels]) / edge, (X - start).ravel() / options.prior])
+        a, b = X[bones[labels, 0]], X[bones[labels, 1]]
+        distance = line_segment_distances(origins, directions, a, b)
+        return np.concatenate(
+            [(distance - r[labels]) / spacing, (X - start).ravel() / options.prior]
+        )
 
     x0 = np.concatenate([joints.ravel(), radii])
     reach = _MAX_MOVE * options.prior
-    lower = np.concatenate([start.ravel() - reach, np.full(len(radii), 0.1 * edge)])
+    lower = np.concatenate([start.ravel() - reach, np.full(len(radii), 0.1 * spacing)])
     upper = np.concatenate([start.ravel() + reach, limits])
     result = least_squares(
         residuals,
@@ -103,7 +121,7 @@ def _solve(joints, radii, limits, start, points, labels, bones, edge, options) -
 
 
 def _sparsity(labels, bones, n_joint_values, n_bones):
-    """Which parameters each residual depends on: a point its bone's two joints and radius, a
+    """Which parameters each residual depends on: a ray its bone's two joints and radius, a
     joint prior its own coordinate."""
     from scipy.sparse import coo_matrix
 

@@ -112,3 +112,19 @@ def segment_distances(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
     to_a += np.einsum("bi,bi->b", a, a)  # |x - a|^2
     squared = to_a - 2 * s * along + s * s * length2
     return np.sqrt(np.maximum(squared, 0.0))
+
+
+def line_segment_distances(
+    origins: np.ndarray, directions: np.ndarray, a: np.ndarray, b: np.ndarray
+) -> np.ndarray:
+    """Distance ``(N,)`` (metres) from each line ``origins + t directions`` (``(N, 3)``, unit
+    directions) to its segment ``a``-``b`` (``(N, 3)`` each, or ``(3,)``): the point-segment
+    distance in the plane normal to the line, where the line is one point."""
+    along = np.asarray(directions, dtype=np.float64)
+
+    def flat(v):
+        return v - np.einsum("ij,ij->i", v, along)[:, None] * along
+
+    w, u = flat(origins - a), flat(np.broadcast_to(b - a, along.shape))
+    s = np.einsum("ij,ij->i", w, u) / np.maximum(np.einsum("ij,ij->i", u, u), 1e-300)
+    return np.linalg.norm(w - np.clip(s, 0.0, 1.0)[:, None] * u, axis=1)

@@ -14,8 +14,9 @@ def add_parser(subparsers) -> None:
         description="Write CAPTURE/skeleton.json for a frame (default: the first, where "
         "tracking starts), a picture of it in every camera (CAPTURE/skeleton.png) and what the "
         "fit measured (CAPTURE/skeleton_fit.json). keypoints: MediaPipe's 2D pose in every "
-        "view, triangulated robustly, then fitted to the frame's visual hull; hull: a template "
-        "fitted to the visual hull by the tracker from several upright starts. Needs masks/.",
+        "view, triangulated robustly; hull: a template fitted to the frame's visual hull by the "
+        "tracker from several upright starts; both then fitted to the silhouettes' outlines. "
+        "Needs masks/.",
     )
     p.add_argument("capture", type=Path, help="capture directory (with images/ and masks/)")
     p.add_argument("--frame", help="frame id to fit (default: the capture's first)")
@@ -47,6 +48,6 @@ def run(args) -> int:
     print(
         f"skeleton {args.capture / 'skeleton.json'}: frame {record['frame']}, {args.method} on "
         f"{len(record['cameras'])} cameras, joints moved up to {100 * moved:.1f} cm by the "
-        f"fit to the hull; picture {args.capture / 'skeleton.png'}"
+        f"fit to the silhouettes; picture {args.capture / 'skeleton.png'}"
     )
     return 0

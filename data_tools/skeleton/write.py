@@ -21,8 +21,9 @@ from data_tools.skeleton.hull_fit import (
     up_direction,
 )
 from data_tools.skeleton.overlay import overlay_mosaic
+from data_tools.skeleton.rims import rim_rays
 from recon.mesh import Mesh
-from tracking.body_fit import BodyFitOptions, fit_body_to_surface
+from tracking.body_fit import BodyFitOptions, fit_body_to_rims
 from tracking.human import NAMES, human_template
 from tracking.model import mesh_resolution
 from tracking.skeleton import Skeleton
@@ -41,7 +42,8 @@ class SkeletonOptions:
         rough bone lengths: the hull method fits it; the keypoints method (which needs mvcap's
         16 human joints) places the pelvis, chest and neck as it has them.
     exclude: cameras left out of the fit (to score the result on them).
-    hull: the hull method's starts; ``body``: the final fit of joints and radii to the hull.
+    hull: the hull method's starts; ``body``: the final fit of joints and radii to the
+        silhouettes' rims.
     """
 
     method: str = "keypoints"
@@ -68,7 +70,8 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     start, radii, record = _start(views, mesh, options)
-    skeleton, radii = fit_body_to_surface(start, radii, mesh.vertices, edge, options.body)
+    rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
+    skeleton, radii = fit_body_to_rims(start, radii, *rays, edge, options.body)
     record |= {
         "method": options.method,
         "frame": views.frame,

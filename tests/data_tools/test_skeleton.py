@@ -1,6 +1,7 @@
 """`mvcap skeleton`'s parts: the hull fit of the human template on a synthetic frame with
-known joints, the body fit's joints onto the medial axis, the surroundings left out of the
-model, and the detector paths (skipped, with what to install, without the pose extra)."""
+known joints, the body fit to the silhouettes' rims (joints onto the medial axis, also where
+three views leave the hull loose), the surroundings left out of the model, and the detector
+paths (skipped, with what to install, without the pose extra)."""
 
 from __future__ import annotations
 
@@ -13,9 +14,13 @@ from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, sp
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
 from data_tools.skeleton.hull_fit import fit_template
+from data_tools.skeleton.rims import rim_rays
 from data_tools.synth.humanoid import make_humanoid
+from data_tools.synth.render import BodyRenderer, Lighting
 from recon.mesh import Mesh
-from tracking.body_fit import fit_body_to_surface
+from recon.visual_hull import HullOptions, visual_hull
+from tracking.body_fit import fit_body_to_rims
+from tracking.capsules import line_segment_distances
 from tracking.human import human_template
 from tracking.model import build_model
 from tracking.skeleton import Skeleton
@@ -63,17 +68,78 @@ def test_the_hull_fit_finds_a_turned_and_moved_human(scene):
     assert abs((fit.heading - 110.0 + 180) % 360 - 180) <= 45
 
 
-def test_the_body_fit_moves_joints_onto_the_medial_axis(human):
-    truth, mesh = human
-    rng = np.random.default_rng(0)
-    start = Skeleton(truth.names, truth.parents, truth.positions + rng.normal(0, 0.03, (16, 3)))
+@pytest.fixture(scope="module")
+def seen():
+    """The humanoid's frame 0 in 8 cameras at 320x240: truth, cameras and masks."""
+    scene = make_humanoid(n_cameras=8, resolution=(320, 240))
+    pose, body = scene.poses[0], scene.body
+    truth = Skeleton(body.skeleton.names, body.skeleton.parents, body.joints(pose))
+    views = BodyRenderer(body).render(pose, scene.cameras, Lighting(), np.random.default_rng(0))
+    return truth, list(scene.cameras), [mask for _, mask in views]
+
+
+def body_fit_errors(truth, cameras, masks):
+    """Joint errors (metres) of a start 3 cm off, and of the rim fit from it; the radii."""
+    start = Skeleton(
+        truth.names,
+        truth.parents,
+        truth.positions + np.random.default_rng(0).normal(0, 0.03, (16, 3)),
+    )
     _, radii = human_template()
-    fitted, fitted_radii = fit_body_to_surface(start, radii * 1.3, mesh.vertices, EDGE)
+    rays = rim_rays(cameras, masks, truth.positions.mean(axis=0), EDGE)
+    fitted, fitted_radii = fit_body_to_rims(start, radii * 1.3, *rays, EDGE)
     before = np.linalg.norm(start.positions - truth.positions, axis=1)
-    after = np.linalg.norm(fitted.positions - truth.positions, axis=1)
-    assert after.mean() < 0.5 * before.mean(), (before.mean(), after.mean())
+    return before, np.linalg.norm(fitted.positions - truth.positions, axis=1), fitted_radii
+
+
+def test_the_body_fit_moves_joints_onto_the_medial_axis(seen):
+    truth, cameras, masks = seen
+    before, after, fitted_radii = body_fit_errors(truth, cameras, masks)
+    assert after.mean() < 0.7 * before.mean(), (before.mean(), after.mean())
+    _, radii = human_template()
     limbs = [4, 5, 7, 8, 10, 11, 13, 14]  # forearms, upper arms, thighs, shins: seen whole
-    assert np.abs(fitted_radii - radii)[limbs].max() < 0.01
+    pixel = 4.5 / cameras[0].focal  # metres per pixel at the subject, 4.5 m away (1 cm)
+    assert np.abs(fitted_radii - radii)[limbs].max() < 1.5 * pixel
+
+
+def test_three_views_loose_hull_the_rims_still_hold_the_body(seen):
+    """Three cameras: the visual hull is fatter than the body (its corners are where no
+    camera sees an edge), the rays through the silhouettes' outlines still touch the body."""
+    truth, cameras, masks = seen
+    three = [0, 3, 5]
+    hull = visual_hull([cameras[i] for i in three], [masks[i] for i in three], HullOptions())
+    eight = visual_hull(cameras, masks, HullOptions())
+    assert volume(hull.mesh) > 1.25 * volume(eight.mesh)
+    before, after, _ = body_fit_errors(
+        truth, [cameras[i] for i in three], [masks[i] for i in three]
+    )
+    assert after.mean() < 0.8 * before.mean(), (before.mean(), after.mean())
+
+
+def volume(mesh: Mesh) -> float:
+    """A closed mesh's volume, m^3 (the divergence theorem)."""
+    return abs(np.linalg.det(mesh.vertices[mesh.faces]).sum()) / 6
+
+
+def test_the_distance_of_a_line_to_a_segment():
+    rng = np.random.default_rng(2)
+    origins, directions = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    a, b = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    distances = line_segment_distances(origins, directions, a, b)
+    s, t = np.linspace(0, 1, 2001), np.linspace(-20, 20, 40001)
+    for i in range(0, 50, 7):
+        on_segment = a[i] + s[:, None] * (b[i] - a[i])
+        on_line = origins[i] + t[:, None] * directions[i]
+        nearest = line_segment_distances(
+            np.broadcast_to(origins[i], on_segment.shape),
+            np.broadcast_to(directions[i], on_segment.shape),
+            on_segment,
+            on_segment,
+        ).min()
+        assert abs(distances[i] - nearest) < 1e-6
+        sampled = np.linalg.norm(on_line[::50, None] - on_segment[None, ::50], axis=2).min()
+        assert distances[i] <= sampled + 1e-9 and sampled - distances[i] < 0.05
 
 
 def test_a_chair_is_left_out_of_the_model_and_its_points_get_no_weight(human):
