@@ -29,6 +29,7 @@ from data_tools.files.track import read_track
 from data_tools.pipeline.config import Execution
 from data_tools.pipeline.run import reconstruct_capture
 from data_tools.reconstruction.options import ReconOptions
+from data_tools.synth.bvh_scene import HEAD
 from data_tools.track.observations import read_mesh, required_skeleton, tracked_frames
 from data_tools.track.outputs import joint_track
 from data_tools.track.sequence import track_sequence
@@ -73,10 +74,14 @@ def prepared(clip: str, start: int, frames: int, mode: str) -> Path:
 
 
 def _holds(capture: Path, frames: int) -> bool:
-    """Whether ``capture`` is a finished synth of ``frames`` frames (a cached window made with
-    another ``--frames`` is made again)."""
-    truth = capture / "ground_truth" / "joints.json"
-    return truth.is_file() and len(read_track(truth).frames) == frames
+    """Whether ``capture`` is a finished synth of ``frames`` frames with the head the synth
+    gives now (a cached window made with another ``--frames``, or before the head had a face,
+    is made again)."""
+    truth, scene = capture / "ground_truth" / "joints.json", capture / "ground_truth" / "scene.json"
+    if not (truth.is_file() and scene.is_file()):
+        return False
+    notes = read_json(scene).get("notes", {})
+    return len(read_track(truth).frames) == frames and notes.get("head") == HEAD
 
 
 def tracked(folder: Path, options: TrackOptions) -> dict:

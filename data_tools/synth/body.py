@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from data_tools.synth.texture import SolidTexture
+from data_tools.synth.texture import FaceTexture, SolidTexture
 from recon.mesh import Mesh
 from tracking.capsules import capsule_mesh, nearest_on_segment, segment_distance
 from tracking.kinematics import bone_transforms, joint_positions
@@ -28,12 +28,13 @@ class CapsuleBody:
     Attributes:
         skeleton: the reference pose in which the textures are defined.
         radii: ``(B,)`` capsule radius per bone, metres.
-        textures: one :class:`SolidTexture` per bone, in reference coordinates.
+        textures: one texture per bone (:class:`SolidTexture`, or the head's
+            :class:`FaceTexture`), in reference coordinates.
     """
 
     skeleton: Skeleton
     radii: np.ndarray
-    textures: tuple[SolidTexture, ...]
+    textures: tuple[SolidTexture | FaceTexture, ...]
 
     @property
     def segments(self) -> np.ndarray:

@@ -23,7 +23,7 @@ from data_tools.synth.humanoid import humanoid_skeleton
 from data_tools.synth.measure import part_gap
 from data_tools.synth.mocap import MappedMotion, read_mocap, retarget
 from data_tools.synth.scene import SynthScene
-from data_tools.synth.texture import random_texture
+from data_tools.synth.texture import FaceTexture, random_texture
 from recon.camera import Camera
 from tracking.skeleton import Skeleton
 
@@ -75,7 +75,7 @@ def make_bvh_scene(
     reference = retarget(motion)
     rng = np.random.default_rng(seed)
     radii = body_radii(reference.skeleton)
-    body = CapsuleBody(reference.skeleton, radii, tuple(random_texture(rng) for _ in radii))
+    body = CapsuleBody(reference.skeleton, radii, _textures(reference.skeleton, radii, rng))
     poses = [reference.pose(motion, t) for t in frames]
     pairs = non_adjacent_pairs(body.skeleton)
     frame_ids = [f"{t:06d}" for t in frames]
@@ -90,6 +90,7 @@ def make_bvh_scene(
         notes={
             "clip": clip.name,
             "rig": motion.rig.name,
+            "head": HEAD,
             "fps": capture_fps(motion, step),
             "clip_frame_numbers": frames,  # not "*_frames": those name frames with a property
             "contact_gap_m": CONTACT_GAP,
@@ -98,6 +99,21 @@ def make_bvh_scene(
         },
         fps=capture_fps(motion, 1),  # the frame ids are clip frame numbers
     )
+
+
+HEAD = "face"  # the head's look (notes["head"]): captures made before it had none
+
+
+def _textures(skeleton: Skeleton, radii: np.ndarray, rng: np.random.Generator) -> tuple:
+    """A random texture per bone, the head's with a face: the reference pose faces -Y (its
+    left on +X, up +Z)."""
+    textures = [random_texture(rng) for _ in radii]
+    head = skeleton.bone_names.index("head")
+    centre = skeleton.positions[skeleton.index("head")]
+    textures[head] = FaceTexture(
+        textures[head], centre, np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, 1.0]), radii[head]
+    )
+    return tuple(textures)
 
 
 def clip_frames(n_frames: int, start: int, stop: int | None, step: int) -> list[int]:

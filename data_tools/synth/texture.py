@@ -47,3 +47,44 @@ def random_texture(
     amplitudes += rng.normal(scale=0.5 / np.sqrt(n_waves), size=(n_waves, 1))  # luminance
     base = rng.uniform(0.3, 0.7, size=3)
     return SolidTexture(frequencies, rng.uniform(0, 2 * np.pi, n_waves), amplitudes, base)
+
+
+_SKIN = np.array([0.88, 0.68, 0.55])
+_HAIR = np.array([0.16, 0.11, 0.08])
+_EYES = np.array([0.06, 0.05, 0.05])
+_LIPS = np.array([0.47, 0.16, 0.16])
+_EYE = (0.35, 0.15, 0.12)  # half the eyes' spacing, their height and radius, head radii
+_MOUTH = (0.0, -0.45, 0.3, 0.08)  # centre x, y and half width, half height, head radii
+
+
+@dataclass(frozen=True)
+class FaceTexture:
+    """A head: skin with two eyes and a mouth on the side facing ``forward``, hair elsewhere,
+    with the part's own :class:`SolidTexture` (``detail``) laid over both at half contrast (the
+    head stays textured for photo-consistency). Person detectors find people by their face
+    (MediaPipe Pose finds none on a capsule body without one, docs/skeleton.md).
+
+    Attributes:
+        detail: the head's texture.
+        centre: ``(3,)`` the face's centre behind the skin (the head joint), reference metres.
+        forward, up: ``(3,)`` unit directions the face looks and its top, reference frame.
+        radius: the head's radius, metres.
+    """
+
+    detail: SolidTexture
+    centre: np.ndarray
+    forward: np.ndarray
+    up: np.ndarray
+    radius: float
+
+    def albedo(self, points: np.ndarray) -> np.ndarray:
+        """``(N, 3) float64`` albedo in [0.03, 1] at reference-frame points ``(N, 3)``."""
+        v = (points - self.centre) / self.radius
+        x, y = v @ np.cross(self.up, self.forward), v @ self.up
+        front = v @ self.forward > 0
+        colour = np.where(front[:, None], _SKIN, _HAIR)
+        eyes = (np.abs(x) - _EYE[0]) ** 2 + (y - _EYE[1]) ** 2 < _EYE[2] ** 2
+        mouth = ((x - _MOUTH[0]) / _MOUTH[2]) ** 2 + ((y - _MOUTH[1]) / _MOUTH[3]) ** 2 < 1
+        colour[front & eyes], colour[front & mouth] = _EYES, _LIPS
+        detail = 0.5 * (self.detail.albedo(points) - self.detail.base)
+        return np.clip(colour + detail, 0.03, 1.0)

@@ -11,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from data_tools.capture.load import load_capture
 from data_tools.cli import main
+from data_tools.detect.mediapipe_models import INSTALL, PoseDetector, mediapipe_available
 from data_tools.errors import CaptureError
 from data_tools.files.bvh import read_bvh, write_bvh
 from data_tools.synth.bvh_scene import (
@@ -24,7 +25,9 @@ from data_tools.synth.bvh_scene import (
 from data_tools.synth.humanoid import humanoid_skeleton
 from data_tools.synth.measure import part_gap
 from data_tools.synth.mocap import RIGS, MappedMotion, read_mocap, retarget
+from data_tools.synth.render import BodyRenderer, Lighting
 from data_tools.synth.scene import write_scene
+from data_tools.synth.texture import FaceTexture
 from tracking.kinematics import joint_positions, world_rotations
 from tracking.skeleton import Skeleton
 
@@ -337,3 +340,37 @@ def test_mvcap_synth_bvh_names_frames_by_clip_frame_and_refuses_a_bad_window(
     assert load_capture(out).frames == ("000030", "000033")
     assert main(["synth", "bvh", str(clips / SHORT), str(tmp_path / "other"), "--stop", "999"]) == 1
     assert "need 0 <= start < stop <= 239" in capsys.readouterr().err
+
+
+def test_the_head_has_a_face_on_the_side_the_body_faces(clips):
+    scene = make_bvh_scene(clips / SHORT, 12, 13, 1, n_cameras=2, resolution=(32, 24))
+    body, head = scene.body, scene.body.skeleton.bone_names.index("head")
+    face = body.textures[head]
+    assert isinstance(face, FaceTexture)
+    r, c = face.radius, face.centre
+    left = np.cross(face.up, face.forward)
+    points = np.array(
+        [
+            c + r * face.forward,  # the middle of the face
+            c + r * np.array([0.35 * left + 0.15 * face.up + 0.93 * face.forward]).ravel(),
+            c - r * face.forward,  # the back of the head
+        ]
+    )
+    skin, eye, hair = face.albedo(points)
+    assert skin[0] > 0.6 and skin[0] > skin[2], skin
+    assert eye.max() < 0.35 and hair.max() < 0.4, (eye, hair)
+    others = [t for b, t in enumerate(body.textures) if b != head]
+    assert not any(isinstance(t, FaceTexture) for t in others)
+
+
+@pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {INSTALL}")
+def test_a_person_detector_takes_the_capsule_body_for_a_person(clips):
+    """MediaPipe Pose finds people by their face: on a capsule body without one it found
+    nobody in any of 12 views of this frame (docs/skeleton.md)."""
+    scene = make_bvh_scene(clips / SHORT, 12, 13, 1, n_cameras=6, resolution=(320, 240))
+    views = BodyRenderer(scene.body).render(
+        scene.poses[0], scene.cameras, Lighting(), np.random.default_rng(0)
+    )
+    with PoseDetector() as detector:
+        found = [(detector.detect(rgb)[1] >= 0.5).sum() for rgb, _ in views]
+    assert sum(n >= 20 for n in found) >= 2, found
