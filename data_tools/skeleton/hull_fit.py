@@ -1,11 +1,12 @@
 """A template skeleton fitted to a frame's visual hull by the articulated tracker.
 
 The template (the human one, or any skeleton.json with rough bone lengths, standing along its
-own +Z) is scaled to the hull's height along the up direction, placed over the hull and turned
-to several headings; from each start the tracker (plain ICP: the hull has no photo-
-consistency) fits a capsule body around the template's bones to the hull, and the fit with
-the smallest residual is kept. Bone lengths stay the template's (scaled): the fit finds the
-pose, :mod:`data_tools.skeleton.centring` then moves the joints onto the hull's medial axis.
+own +Z) is posed (a human one standing, seated and crouched), scaled so that its height in
+that pose is the hull's along the up direction, placed over the hull and turned to several
+headings; from each start the tracker (plain ICP: the hull has no photo-consistency) fits a
+capsule body around the template's bones to the hull, and the fit with the smallest residual
+is kept. Bone lengths stay the template's (scaled): the fit finds the pose, the body fit
+(:mod:`tracking.body_fit`) then the subject's proportions.
 """
 
 from __future__ import annotations
@@ -105,47 +106,68 @@ def fit_template(
 ) -> HullFit:
     """The template fitted to ``mesh`` (the frame's hull, metres).
 
-    First from ``options.headings`` upright starts in the template's own pose; a human
-    template is then started again from the four best of those with the arms set otherwise,
-    and from the three best fits so far with the legs in a stride (:data:`LIMB_STARTS`: the
-    ICP does not swing a limb from the A-pose to one held in front of the chest). Starts are
+    First from ``options.headings`` upright starts in the template's own pose (a human
+    template also seated and crouched, :data:`BODY_STARTS`, each scaled to the hull in that
+    pose); a human template is then started again from the four best of those with the arms
+    set otherwise, and from the three best fits so far with the legs in a stride
+    (:data:`LIMB_STARTS`: the ICP does not swing a limb from the A-pose to one held in front
+    of the chest). Starts are
     compared on a model and hull sampled twice as coarsely. Of the fits within 10 % of the
     smallest residual, one whose knees do not bend forward is kept (a capsule body's surface
     is the same seen from the front and from the back; its knees are not); each arm is then
     started again on its own from the arm starts, kept where the residual falls; the result
     is fitted at the hull's own sampling."""
     human = set(LIMB_JOINTS) <= set(template.names)
-    template, radii = _scaled(_facing_front(template) if human else template, radii, mesh, up)
+    template = _facing_front(template) if human else template
     edge = mesh_resolution(mesh.vertices, mesh.faces)
-    tracker = _tracker(template, radii, _SEARCH_COARSENING * edge)
     every = _SEARCH_COARSENING**2
     observation = Observation(mesh.vertices[::every], mesh.normals[::every])
+    bodies = {
+        name: _Body.posed(template, radii, shape, mesh, up, _SEARCH_COARSENING * edge)
+        for name, shape in (BODY_STARTS if human else {"standing": {}}).items()
+    }
     fits = {}
-    for heading in np.arange(options.headings) * 360.0 / options.headings:
-        start = _start(tracker.space, mesh, up, float(heading))
-        fits[f"{heading:g} template"] = tracker.fit_from(observation, start)
+    for name, body in bodies.items():
+        for heading in np.arange(options.headings) * 360.0 / options.headings:
+            start = _start(body.tracker.space, body.shape, mesh, up, float(heading))
+            fits[f"{heading:g} {name}"] = body.tracker.fit_from(observation, start)
+
+    def tracker(key: str) -> Tracker:
+        return bodies[key.split(",")[0].split()[1]].tracker
+
     for stage, count in (("arms", 4), ("legs", 3)) if human else ():
         for key in sorted(fits, key=lambda k: fits[k][1])[:count]:
             for name, limbs in LIMB_STARTS.items():
                 if name.startswith(stage):
-                    start = _with_limbs(tracker.space, fits[key][0].pose, limbs)
-                    fits[f"{key}, {name}"] = tracker.fit_from(observation, start)
-    key = _plausible_best(tracker.space, fits, up) if human else min(fits, key=lambda k: fits[k][1])
+                    start = _with_limbs(tracker(key).space, fits[key][0].pose, limbs)
+                    fits[f"{key}, {name}"] = tracker(key).fit_from(observation, start)
+    key = _plausible_best(tracker, fits, up) if human else min(fits, key=lambda k: fits[k][1])
     for side in "lr" if human else ():
         for name, limbs in LIMB_STARTS.items():
             if name.startswith("arms"):
                 one = {f"{side}_arm": _mirrored(limbs["l_arm"], side), "one side": True}
-                tried = tracker.fit_from(
-                    observation, _with_limbs(tracker.space, fits[key][0].pose, one)
-                )
+                start = _with_limbs(tracker(key).space, fits[key][0].pose, one)
+                tried = tracker(key).fit_from(observation, start)
                 if tried[1] < fits[key][1]:
                     key = f"{key}, {side} {name.removeprefix('arms ')}"
                     fits[key] = tried
-    final = _tracker(template, radii, edge)
+    body = bodies[key.split(",")[0].split()[1]]
+    final = _tracker(body.template, body.radii, edge)
     result, rms = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
     skeleton = Skeleton(template.names, template.parents, final.space.joints(result.pose))
     by_start = {k: round(r, 5) for k, (_, r) in fits.items()}
     return HullFit(skeleton, rms, float(key.split()[0]), key, by_start)
+
+
+# Whole-body starts of the human template (template frame: facing -Y, left on +X, up +Z): the
+# legs' bone directions as in LIMB_STARTS, after the body is pitched forward by ``pitch``
+# degrees about its hips. Each is scaled so that its own height is the hull's (a seated or
+# crouched subject is shorter than a standing one of the same size).
+BODY_STARTS = {
+    "standing": {},
+    "seated": {"l_leg": ((0.0, -1.0, 0.0), (0.0, 0.0, -1.0))},
+    "crouched": {"pitch": 60.0, "l_leg": ((0.0, -0.95, -0.3), (0.0, 0.35, -0.94))},
+}
 
 
 # Starts of the human template besides its own A-pose: per limb, the directions (template
@@ -201,12 +223,14 @@ def _mirrored(directions, side: str):
     return [np.array(d) * [-1.0, 1.0, 1.0] for d in directions]
 
 
-def _plausible_best(space: PoseSpace, fits: dict, up: np.ndarray) -> str:
+def _plausible_best(tracker, fits: dict, up: np.ndarray) -> str:
     """Of the fits within ``_TIE`` of the smallest residual, the one with the fewest knees
-    bent forward (then the smallest residual)."""
+    bent forward (then the smallest residual); ``tracker(key)`` is the fit's tracker."""
     smallest = min(rms for _, rms in fits.values())
     tied = [k for k, (_, rms) in fits.items() if rms <= _TIE * smallest]
-    return min(tied, key=lambda k: (_knees_forward(space, fits[k][0].pose, up), fits[k][1]))
+    return min(
+        tied, key=lambda k: (_knees_forward(tracker(k).space, fits[k][0].pose, up), fits[k][1])
+    )
 
 
 def _knees_forward(space: PoseSpace, pose: Pose, up: np.ndarray) -> int:
@@ -243,26 +267,48 @@ def _tracker(template: Skeleton, radii: np.ndarray, edge: float) -> Tracker:
     return Tracker(model, TrackOptions(method="icp"))
 
 
-def _scaled(template: Skeleton, radii: np.ndarray, mesh: Mesh, up: np.ndarray):
-    """The template scaled so that its height (joints and capsules, along +Z) is the hull's
-    along ``up``."""
-    z = template.positions[:, 2]
-    ends = template.positions[template.bones][:, :, 2]
-    tall = float(max(z.max(), (ends.max(axis=1) + radii).max()) - (ends.min(axis=1) - radii).min())
+@dataclass(frozen=True, eq=False)
+class _Body:
+    """A whole-body start: the template scaled to the hull in that shape, its radii, the
+    shape's rotations (template frame, ``(J, 3, 3)``) and the tracker of the scaled body."""
+
+    template: Skeleton
+    radii: np.ndarray
+    shape: np.ndarray
+    tracker: Tracker
+
+    @classmethod
+    def posed(cls, template, radii, shape: dict, mesh: Mesh, up: np.ndarray, edge: float):
+        space = PoseSpace(template)
+        rest = Pose(np.zeros(3), np.tile(np.eye(3), (template.n_joints, 1, 1)))
+        pitch = Rotation.from_rotvec([np.deg2rad(shape.get("pitch", 0.0)), 0.0, 0.0])
+        pitched = Pose(rest.root, pitch.as_matrix() @ rest.rotations)
+        legs = {k: [pitch.inv().apply(d) for d in v] for k, v in shape.items() if k != "pitch"}
+        rotations = _with_limbs(space, pitched, legs).rotations
+        scale = _scale(template, radii, space.joints(Pose(rest.root, rotations)), mesh, up)
+        scaled = Skeleton(template.names, template.parents, template.positions * scale)
+        return cls(scaled, radii * scale, rotations, _tracker(scaled, radii * scale, edge))
+
+
+def _scale(template: Skeleton, radii: np.ndarray, posed: np.ndarray, mesh: Mesh, up) -> float:
+    """How much larger the hull is than the template posed at ``posed`` (``(J, 3)``), by their
+    heights (joints and capsules) along ``up`` and +Z."""
+    ends = posed[template.bones][:, :, 2]
+    tall = (
+        max(posed[:, 2].max(), (ends.max(axis=1) + radii).max()) - (ends.min(axis=1) - radii).min()
+    )
     heights = mesh.vertices @ up
-    scale = float(heights.max() - heights.min()) / tall
-    return Skeleton(template.names, template.parents, template.positions * scale), radii * scale
+    return float(heights.max() - heights.min()) / float(tall)
 
 
-def _start(space: PoseSpace, mesh: Mesh, up: np.ndarray, heading: float) -> Pose:
-    """The template stood along ``up``, turned by ``heading`` degrees about it, its joints'
-    box centred on the hull's box."""
+def _start(space: PoseSpace, shape: np.ndarray, mesh: Mesh, up: np.ndarray, heading: float):
+    """The template in ``shape`` (its rotations, template frame) stood along ``up``, turned by
+    ``heading`` degrees about it, its joints' box centred on the hull's box."""
     turn = Rotation.from_rotvec(np.deg2rad(heading) * up).as_matrix() @ _aligning(up)
-    rest = space.skeleton.positions
-    posed = (rest - rest[0]) @ turn.T
+    rotations = turn @ shape
+    posed = space.joints(Pose(np.zeros(3), rotations))
     root = 0.5 * (mesh.vertices.max(axis=0) + mesh.vertices.min(axis=0))
-    root = root - 0.5 * (posed.max(axis=0) + posed.min(axis=0))
-    return Pose(root, np.tile(turn, (space.skeleton.n_joints, 1, 1)))
+    return Pose(root - 0.5 * (posed.max(axis=0) + posed.min(axis=0)), rotations)
 
 
 def _aligning(up: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:

@@ -9,12 +9,14 @@ import sys
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
-from data_tools.skeleton.hull_fit import fit_template
+from data_tools.skeleton.hull_fit import _with_limbs, fit_template
 from data_tools.skeleton.rims import rim_rays
+from data_tools.synth.body import Pose as BodyPose
 from data_tools.synth.humanoid import make_humanoid
 from data_tools.synth.render import BodyRenderer, Lighting
 from recon.mesh import Mesh
@@ -23,6 +25,7 @@ from tracking.body_fit import fit_body_to_rims
 from tracking.capsules import line_segment_distances
 from tracking.human import human_template
 from tracking.model import build_model
+from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
 
 EDGE = 0.02
@@ -90,6 +93,22 @@ def body_fit_errors(truth, cameras, masks):
     fitted, fitted_radii = fit_body_to_rims(start, radii * 1.3, *rays, EDGE)
     before = np.linalg.norm(start.positions - truth.positions, axis=1)
     return before, np.linalg.norm(fitted.positions - truth.positions, axis=1), fitted_radii
+
+
+def test_the_hull_fit_finds_a_seated_human_at_its_size(scene):
+    """Seated, the body is 0.7 of its standing height: a template scaled to the hull's height
+    standing would be 30 % too small (the seated start is scaled in its own pose)."""
+    body = scene.body
+    space = PoseSpace(body.skeleton)
+    rest = Pose(np.zeros(3), np.tile(np.eye(3), (body.skeleton.n_joints, 1, 1)))
+    seated = _with_limbs(space, rest, {"l_leg": ((0.1, -0.97, -0.2), (0.05, 0.2, -0.98))})
+    turn = Rotation.from_rotvec([0.0, 0.0, np.deg2rad(30.0)]).as_matrix()
+    pose = BodyPose(np.array([0.3, 0.2, 0.6]), turn @ seated.rotations)
+    truth = Skeleton(body.skeleton.names, body.skeleton.parents, body.joints(pose))
+    template, radii = human_template(1.6)
+    fit = fit_template(template, radii, body.surface_mesh(pose, EDGE), np.array([0.0, 0.0, 1.0]))
+    error = np.linalg.norm(fit.skeleton.positions - truth.positions, axis=1)
+    assert "seated" in fit.start and error.mean() < 0.03, (fit.start, error.round(3))
 
 
 def test_the_body_fit_moves_joints_onto_the_medial_axis(seen):
