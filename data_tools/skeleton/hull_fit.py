@@ -14,9 +14,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from data_tools.errors import CaptureError
+from data_tools.skeleton.starts import (
+    BODY_STARTS,
+    LIMB_JOINTS,
+    LIMB_STARTS,
+    PosedBody,
+    facing_front,
+    mirrored,
+    start_pose,
+    with_limbs,
+)
 from recon.camera import Camera
 from recon.mesh import Mesh
 from tracking.human import capsule_surface
@@ -118,35 +127,37 @@ def fit_template(
     started again on its own from the arm starts, kept where the residual falls; the result
     is fitted at the hull's own sampling."""
     human = set(LIMB_JOINTS) <= set(template.names)
-    template = _facing_front(template) if human else template
+    template = facing_front(template) if human else template
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     every = _SEARCH_COARSENING**2
     observation = Observation(mesh.vertices[::every], mesh.normals[::every])
     bodies = {
-        name: _Body.posed(template, radii, shape, mesh, up, _SEARCH_COARSENING * edge)
+        name: PosedBody.posed(template, radii, shape, mesh, up)
         for name, shape in (BODY_STARTS if human else {"standing": {}}).items()
     }
+    coarse = _SEARCH_COARSENING * edge
+    trackers = {name: _tracker(b.template, b.radii, coarse) for name, b in bodies.items()}
     fits = {}
     for name, body in bodies.items():
         for heading in np.arange(options.headings) * 360.0 / options.headings:
-            start = _start(body.tracker.space, body.shape, mesh, up, float(heading))
-            fits[f"{heading:g} {name}"] = body.tracker.fit_from(observation, start)
+            start = start_pose(trackers[name].space, body.shape, mesh, up, float(heading))
+            fits[f"{heading:g} {name}"] = trackers[name].fit_from(observation, start)
 
     def tracker(key: str) -> Tracker:
-        return bodies[key.split(",")[0].split()[1]].tracker
+        return trackers[key.split(",")[0].split()[1]]
 
     for stage, count in (("arms", 4), ("legs", 3)) if human else ():
         for key in sorted(fits, key=lambda k: fits[k][1])[:count]:
             for name, limbs in LIMB_STARTS.items():
                 if name.startswith(stage):
-                    start = _with_limbs(tracker(key).space, fits[key][0].pose, limbs)
+                    start = with_limbs(tracker(key).space, fits[key][0].pose, limbs)
                     fits[f"{key}, {name}"] = tracker(key).fit_from(observation, start)
     key = _plausible_best(tracker, fits, up) if human else min(fits, key=lambda k: fits[k][1])
     for side in "lr" if human else ():
         for name, limbs in LIMB_STARTS.items():
             if name.startswith("arms"):
-                one = {f"{side}_arm": _mirrored(limbs["l_arm"], side), "one side": True}
-                start = _with_limbs(tracker(key).space, fits[key][0].pose, one)
+                one = {f"{side}_arm": mirrored(limbs["l_arm"], side), "one side": True}
+                start = with_limbs(tracker(key).space, fits[key][0].pose, one)
                 tried = tracker(key).fit_from(observation, start)
                 if tried[1] < fits[key][1]:
                     key = f"{key}, {side} {name.removeprefix('arms ')}"
@@ -159,68 +170,8 @@ def fit_template(
     return HullFit(skeleton, rms, float(key.split()[0]), key, by_start)
 
 
-# Whole-body starts of the human template (template frame: facing -Y, left on +X, up +Z): the
-# legs' bone directions as in LIMB_STARTS, after the body is pitched forward by ``pitch``
-# degrees about its hips. Each is scaled so that its own height is the hull's (a seated or
-# crouched subject is shorter than a standing one of the same size).
-BODY_STARTS = {
-    "standing": {},
-    "seated": {"l_leg": ((0.0, -1.0, 0.0), (0.0, 0.0, -1.0))},
-    "crouched": {"pitch": 60.0, "l_leg": ((0.0, -0.95, -0.3), (0.0, 0.35, -0.94))},
-}
-
-
-# Starts of the human template besides its own A-pose: per limb, the directions (template
-# frame: facing -Y, left on +X, up +Z) of its two bones; the right limb mirrors the left one
-# unless it is given.
-LIMB_STARTS = {
-    "arms down": {"l_arm": ((0.17, 0.0, -0.98), (0.17, 0.0, -0.98))},
-    "arms out": {"l_arm": ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0))},
-    "arms forward": {"l_arm": ((0.2, -0.5, -0.84), (-0.2, -0.8, 0.56))},
-    "arms folded": {"l_arm": ((0.3, -0.3, -0.9), (-0.85, -0.5, 0.15))},
-    "legs stride left": {
-        "l_leg": ((0.0, -0.5, -0.87), (0.0, 0.0, -1.0)),
-        "r_leg": ((0.0, 0.34, -0.94), (0.0, 0.5, -0.87)),
-    },
-    "legs stride right": {
-        "l_leg": ((0.0, 0.34, -0.94), (0.0, 0.5, -0.87)),
-        "r_leg": ((0.0, -0.5, -0.87), (0.0, 0.0, -1.0)),
-    },
-}
-_CHAINS = {"arm": ("shoulder", "elbow", "hand"), "leg": ("hip", "knee", "ankle")}
-LIMB_JOINTS = tuple(f"{s}_{j}" for s in "lr" for chain in _CHAINS.values() for j in chain)
 _TIE = 1.1  # fits within this factor of the smallest residual are equally good
 _KNEE_BEND = np.deg2rad(15.0)  # a knee bent more than this is bent one way or the other
-
-
-def _with_limbs(space: PoseSpace, pose: Pose, limbs: dict) -> Pose:
-    """``pose`` with the limbs set to the bone directions of ``limbs``, relative to the
-    joint they hang from (world rotations: that joint's, then each bone turned from its
-    template direction to the new one)."""
-    names, parents, rest = space.skeleton.names, space.skeleton.parents, space.skeleton.positions
-    rotations = pose.rotations.copy()
-    for side in "lr":
-        for limb, parts in _CHAINS.items():
-            directions = limbs.get(f"{side}_{limb}")
-            if directions is None and f"r_{limb}" not in limbs and not limbs.get("one side"):
-                directions = _mirrored(limbs.get(f"l_{limb}"), side)
-            if directions is None:
-                continue
-            chain = [names.index(f"{side}_{part}") for part in parts]
-            turn = rotations[parents[chain[0]]]
-            for joint, child, direction in zip(chain, chain[1:], directions):
-                target = np.asarray(direction, dtype=float)
-                bone = rest[child] - rest[joint]
-                rotations[joint] = turn @ _aligning(target / np.linalg.norm(target), bone)
-            rotations[chain[2]] = rotations[chain[1]]
-    return Pose(pose.root, rotations)
-
-
-def _mirrored(directions, side: str):
-    """A left limb's bone directions for ``side`` (the right one mirrors x); ``None`` stays."""
-    if directions is None or side == "l":
-        return directions
-    return [np.array(d) * [-1.0, 1.0, 1.0] for d in directions]
 
 
 def _plausible_best(tracker, fits: dict, up: np.ndarray) -> str:
@@ -251,76 +202,7 @@ def _knees_forward(space: PoseSpace, pose: Pose, up: np.ndarray) -> int:
     return count
 
 
-def _facing_front(template: Skeleton) -> Skeleton:
-    """A human template turned about +Z so that its left hip lies on +X of its right one: the
-    frame (facing -Y) :data:`LIMB_STARTS` are written in (a skeleton.json of a recorded frame
-    faces wherever its subject did)."""
-    names, at = list(template.names), template.positions
-    across = at[names.index("l_hip")] - at[names.index("r_hip")]
-    turn = Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
-    return Skeleton(template.names, template.parents, at @ turn.T)
-
-
 def _tracker(template: Skeleton, radii: np.ndarray, edge: float) -> Tracker:
     vertices, normals, faces = capsule_surface(template, radii, edge)
     model = build_model(template, vertices, normals, faces, options=TemplateOptions(fit=False))
     return Tracker(model, TrackOptions(method="icp"))
-
-
-@dataclass(frozen=True, eq=False)
-class _Body:
-    """A whole-body start: the template scaled to the hull in that shape, its radii, the
-    shape's rotations (template frame, ``(J, 3, 3)``) and the tracker of the scaled body."""
-
-    template: Skeleton
-    radii: np.ndarray
-    shape: np.ndarray
-    tracker: Tracker
-
-    @classmethod
-    def posed(cls, template, radii, shape: dict, mesh: Mesh, up: np.ndarray, edge: float):
-        space = PoseSpace(template)
-        rest = Pose(np.zeros(3), np.tile(np.eye(3), (template.n_joints, 1, 1)))
-        pitch = Rotation.from_rotvec([np.deg2rad(shape.get("pitch", 0.0)), 0.0, 0.0])
-        pitched = Pose(rest.root, pitch.as_matrix() @ rest.rotations)
-        legs = {k: [pitch.inv().apply(d) for d in v] for k, v in shape.items() if k != "pitch"}
-        rotations = _with_limbs(space, pitched, legs).rotations
-        scale = _scale(template, radii, space.joints(Pose(rest.root, rotations)), mesh, up)
-        scaled = Skeleton(template.names, template.parents, template.positions * scale)
-        return cls(scaled, radii * scale, rotations, _tracker(scaled, radii * scale, edge))
-
-
-def _scale(template: Skeleton, radii: np.ndarray, posed: np.ndarray, mesh: Mesh, up) -> float:
-    """How much larger the hull is than the template posed at ``posed`` (``(J, 3)``), by their
-    heights (joints and capsules) along ``up`` and +Z."""
-    ends = posed[template.bones][:, :, 2]
-    tall = (
-        max(posed[:, 2].max(), (ends.max(axis=1) + radii).max()) - (ends.min(axis=1) - radii).min()
-    )
-    heights = mesh.vertices @ up
-    return float(heights.max() - heights.min()) / float(tall)
-
-
-def _start(space: PoseSpace, shape: np.ndarray, mesh: Mesh, up: np.ndarray, heading: float):
-    """The template in ``shape`` (its rotations, template frame) stood along ``up``, turned by
-    ``heading`` degrees about it, its joints' box centred on the hull's box."""
-    turn = Rotation.from_rotvec(np.deg2rad(heading) * up).as_matrix() @ _aligning(up)
-    rotations = turn @ shape
-    posed = space.joints(Pose(np.zeros(3), rotations))
-    root = 0.5 * (mesh.vertices.max(axis=0) + mesh.vertices.min(axis=0))
-    return Pose(root - 0.5 * (posed.max(axis=0) + posed.min(axis=0)), rotations)
-
-
-def _aligning(up: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
-    """A rotation taking the direction ``z`` (default +Z) to the unit ``up``."""
-    z = np.array([0.0, 0.0, 1.0]) if z is None else z / np.linalg.norm(z)
-    axis = np.cross(z, up)
-    if np.linalg.norm(axis) < 1e-9:  # parallel, or opposite: half a turn about a normal
-        normal = np.cross(z, [1.0, 0, 0] if abs(z[0]) < 0.9 else [0, 1.0, 0])
-        return (
-            np.eye(3)
-            if up @ z > 0
-            else Rotation.from_rotvec(np.pi * normal / np.linalg.norm(normal)).as_matrix()
-        )
-    angle = np.arctan2(np.linalg.norm(axis), z @ up)
-    return Rotation.from_rotvec(angle * axis / np.linalg.norm(axis)).as_matrix()

@@ -14,8 +14,9 @@ from scipy.spatial.transform import Rotation
 from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
-from data_tools.skeleton.hull_fit import _with_limbs, fit_template
+from data_tools.skeleton.hull_fit import fit_template
 from data_tools.skeleton.rims import rim_rays
+from data_tools.skeleton.starts import with_limbs
 from data_tools.synth.body import Pose as BodyPose
 from data_tools.synth.humanoid import make_humanoid
 from data_tools.synth.render import BodyRenderer, Lighting
@@ -101,7 +102,7 @@ def test_the_hull_fit_finds_a_seated_human_at_its_size(scene):
     body = scene.body
     space = PoseSpace(body.skeleton)
     rest = Pose(np.zeros(3), np.tile(np.eye(3), (body.skeleton.n_joints, 1, 1)))
-    seated = _with_limbs(space, rest, {"l_leg": ((0.1, -0.97, -0.2), (0.05, 0.2, -0.98))})
+    seated = with_limbs(space, rest, {"l_leg": ((0.1, -0.97, -0.2), (0.05, 0.2, -0.98))})
     turn = Rotation.from_rotvec([0.0, 0.0, np.deg2rad(30.0)]).as_matrix()
     pose = BodyPose(np.array([0.3, 0.2, 0.6]), turn @ seated.rotations)
     truth = Skeleton(body.skeleton.names, body.skeleton.parents, body.joints(pose))
