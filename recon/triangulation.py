@@ -2,10 +2,13 @@
 linear triangulation in undistorted coordinates, and per view a choice between the keypoints'
 labels and their mirror image (a detector that sees a person from behind swaps left and right).
 
-Each keypoint is found on its own: every pair of views that detects it proposes a point (DLT on
-the undistorted, normalised image coordinates, so lens distortion is respected); the proposal
-that the most confident views agree with (re-projection within ``inlier_px``) is kept and
-triangulated again from those views, weighted by the detector's confidence.
+Each keypoint is found on its own: every pair of views that detects it confidently proposes a
+point (DLT on the undistorted, normalised image coordinates, so lens distortion is respected);
+the proposal with the largest sum of the confidences of the views that agree with it
+(re-projection within ``inlier_px``) is kept, unconfident views voting too (a wrist seen behind
+the body: on a CMU window two views that agreed on a wrong wrist at 0.98 and 0.90 outvoted two
+right ones at 0.87 and 0.75, and three more saw it right at under 0.2), and it is triangulated
+again from the confident views that agree, weighted by the detector's confidence.
 """
 
 from __future__ import annotations
@@ -131,11 +134,12 @@ def _robust_points(cameras, uv, confidence, options) -> tuple[np.ndarray, np.nda
     inliers = np.zeros((n_views, n_points), bool)
     for k in range(n_points):
         usable = np.flatnonzero(confidence[:, k] >= max(options.min_confidence, 1e-9))
+        voters = np.flatnonzero(confidence[:, k] > 0)
         best, best_score = None, 0.0
         for pair in itertools.combinations(usable, 2):
             guess = _dlt(cameras, normalised[:, k], confidence[:, k], list(pair))
             agree = _agreeing(cameras, guess, uv[:, k], usable, limits)
-            score = confidence[agree, k].sum()
+            score = confidence[_agreeing(cameras, guess, uv[:, k], voters, limits), k].sum()
             if score > best_score + 1e-12:
                 best, best_score = agree, score
         if best is None:

@@ -1,5 +1,5 @@
-"""Robust triangulation on synthetic views with known points: noise, a wrong view, a view
-whose left and right labels are swapped, lens distortion."""
+"""Robust triangulation on synthetic views with known points: noise, a wrong view, two wrong
+views outvoted, a view whose left and right labels are swapped, lens distortion."""
 
 from __future__ import annotations
 
@@ -63,6 +63,20 @@ def test_unconfident_and_missing_detections_are_not_used(scene):
     result = triangulate(cameras, missing, confidence)
     assert np.isnan(result.points[:2]).all()
     assert np.linalg.norm(result.points[2:] - points[2:], axis=1).max() < 1e-6
+
+
+def test_unconfident_views_that_agree_outvote_two_confident_wrong_ones(scene):
+    """Views 0 and 1 agree on a point 42 cm off with confidence 0.95, views 2 and 3 see the
+    right one with 0.8: the right one wins by the two views that see it unconfidently (0.2,
+    a wrist behind the body), which vote but are not triangulated from."""
+    cameras, points, uv, _ = scene
+    wrong = np.stack([cam.project(points + [0.3, 0.0, 0.3])[0] for cam in cameras])
+    detections = uv.copy()
+    detections[:2] = wrong[:2]
+    confidence = np.array([0.95, 0.95, 0.8, 0.8, 0.2, 0.2])[:, None].repeat(N_POINTS, axis=1)
+    result = triangulate(cameras, detections, confidence)
+    assert np.linalg.norm(result.points - points, axis=1).max() < 1e-6
+    assert result.inliers[[2, 3]].all() and not result.inliers[[0, 1, 4, 5]].any()
 
 
 def test_bad_shapes_are_refused(scene):
