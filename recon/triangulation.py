@@ -133,15 +133,16 @@ def _robust_points(cameras, uv, confidence, options) -> tuple[np.ndarray, np.nda
     points = np.full((n_points, 3), np.nan)
     inliers = np.zeros((n_views, n_points), bool)
     for k in range(n_points):
-        usable = np.flatnonzero(confidence[:, k] >= max(options.min_confidence, 1e-9))
+        threshold = max(options.min_confidence, 1e-9)
+        usable = np.flatnonzero(confidence[:, k] >= threshold)
         voters = np.flatnonzero(confidence[:, k] > 0)
         best, best_score = None, 0.0
         for pair in itertools.combinations(usable, 2):
             guess = _dlt(cameras, normalised[:, k], confidence[:, k], list(pair))
-            agree = _agreeing(cameras, guess, uv[:, k], usable, limits)
-            score = confidence[_agreeing(cameras, guess, uv[:, k], voters, limits), k].sum()
+            voting = _agreeing(cameras, guess, uv[:, k], voters, limits)
+            score = confidence[voting, k].sum()
             if score > best_score + 1e-12:
-                best, best_score = agree, score
+                best, best_score = voting[confidence[voting, k] >= threshold], score
         if best is None:
             continue
         point = _dlt(cameras, normalised[:, k], confidence[:, k], list(best))

@@ -144,7 +144,7 @@ def fit_template(
             fits[f"{heading:g} {name}"] = trackers[name].fit_from(observation, start)
 
     def tracker(key: str) -> Tracker:
-        return trackers[key.split(",")[0].split()[1]]
+        return trackers[_body_name(key)]
 
     for stage, count in (("arms", 4), ("legs", 3)) if human else ():
         for key in sorted(fits, key=lambda k: fits[k][1])[:count]:
@@ -162,12 +162,17 @@ def fit_template(
                 if tried[1] < fits[key][1]:
                     key = f"{key}, {side} {name.removeprefix('arms ')}"
                     fits[key] = tried
-    body = bodies[key.split(",")[0].split()[1]]
+    body = bodies[_body_name(key)]
     final = _tracker(body.template, body.radii, edge)
     result, rms = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
     skeleton = Skeleton(template.names, template.parents, final.space.joints(result.pose))
     by_start = {k: round(r, 5) for k, (_, r) in fits.items()}
     return HullFit(skeleton, rms, float(key.split()[0]), key, by_start)
+
+
+def _body_name(key: str) -> str:
+    """The whole-body start a fit's key names: "90 seated, arms out" -> "seated"."""
+    return key.split(",")[0].split()[1]
 
 
 _TIE = 1.1  # fits within this factor of the smallest residual are equally good
