@@ -9,6 +9,11 @@ the proposal with the largest sum of the confidences of the views that agree wit
 the body: on a CMU window two views that agreed on a wrong wrist at 0.98 and 0.90 outvoted two
 right ones at 0.87 and 0.75, and three more saw it right at under 0.2), and it is triangulated
 again from the confident views that agree, weighted by the detector's confidence.
+
+With silhouettes, each view whose silhouette a proposal falls outside of votes against it, up
+to a whole view's weight: a joint lies inside the body, so inside every silhouette (on a CMU window
+two confident views agreeing on a wrong elbow at the head outvoted the right one, 20 px
+outside six silhouettes).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import numpy as np
 
 from recon.camera import Camera
 from recon.errors import ReconError
+from recon.silhouette import signed_distance_map
 
 
 @dataclass(frozen=True)
@@ -30,16 +36,21 @@ class TriangulationOptions:
     inlier_share: a view agrees with a 3D point when it re-projects within this share of the
         view's image diagonal of the detection (0.03: 20 px at 644x486, 66 px at 1080x1920;
         the detector's own scatter is about 1 % of the image, a wrong view tens of percent).
+    outside_share: a point this share of the image diagonal outside a view's silhouette, or
+        further, has that view's whole vote against it, nearer a part of it (0.01: 8 px at
+        644x486; a joint lies a limb's radius inside, a mask's edge is a pixel or two off).
     """
 
     min_confidence: float = 0.5
     inlier_share: float = 0.03
+    outside_share: float = 0.01
 
     def __post_init__(self):
         if not 0 <= self.min_confidence <= 1:
             raise ReconError(f"min_confidence {self.min_confidence}: must be in [0, 1]")
-        if not 0 < self.inlier_share < 1:
-            raise ReconError(f"inlier_share {self.inlier_share}: must be in (0, 1)")
+        for name in ("inlier_share", "outside_share"):
+            if not 0 < getattr(self, name) < 1:
+                raise ReconError(f"{name} {getattr(self, name)}: must be in (0, 1)")
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +75,7 @@ def triangulate(
     confidence: np.ndarray,
     options: TriangulationOptions = TriangulationOptions(),
     mirror: np.ndarray | None = None,
+    masks: Sequence[np.ndarray] | None = None,
 ) -> Triangulated:
     """Triangulate ``K`` keypoints detected in ``V`` views.
 
@@ -74,19 +86,22 @@ def triangulate(
         mirror: ``(K,) int`` the label each keypoint has in the mirror image (left and right
             exchanged), or ``None``: each view is then taken as labelled. With it, every view
             whose mirrored labels agree better with the other views is mirrored.
+        masks: ``V`` silhouettes ``(H, W) bool``, or ``None``; with them a proposal loses a
+            vote for each view it projects outside of (see the module docstring).
     """
     uv = np.asarray(uv, dtype=np.float64)
     confidence = np.where(np.isfinite(uv).all(axis=2), np.asarray(confidence, float), 0.0)
     if uv.shape[:1] != (len(cameras),) or uv.shape[2:] != (2,) or confidence.shape != uv.shape[:2]:
         raise ReconError(f"{len(cameras)} cameras need (V, K, 2) detections, got {uv.shape}")
+    views = _Views(list(cameras), options, _silhouette_distances(cameras, masks))
     swapped = np.zeros(len(cameras), bool)
     if mirror is not None:
         mirror = np.asarray(mirror, dtype=np.int64)
         for view in range(len(cameras)):
-            swapped[view] = _mirrored_fits_better(cameras, uv, confidence, options, mirror, view)
+            swapped[view] = _mirrored_fits_better(views, uv, confidence, mirror, view)
         uv = np.where(swapped[:, None, None], uv[:, mirror], uv)
         confidence = np.where(swapped[:, None], confidence[:, mirror], confidence)
-    points, inliers = _robust_points(cameras, uv, confidence, options)
+    points, inliers = _robust_points(views, uv, confidence)
     errors = reprojection_errors(cameras, points, uv)
     return Triangulated(points, inliers, errors, swapped)
 
@@ -97,73 +112,134 @@ def reprojection_errors(cameras: Sequence[Camera], points: np.ndarray, uv: np.nd
     return np.linalg.norm(projected - uv, axis=2)
 
 
-def _mirrored_fits_better(cameras, uv, confidence, options, mirror, view) -> bool:
+@dataclass(frozen=True, eq=False)
+class _Views:
+    """The views a triangulation scores against: their cameras, options and, per view, the
+    ``(H, W) float32`` signed pixel distance into its silhouette (``None``: no silhouettes)."""
+
+    cameras: list[Camera]
+    options: TriangulationOptions
+    inside_px: list[np.ndarray] | None
+
+    @property
+    def inlier_px(self) -> np.ndarray:
+        """``(V,)`` the agreement distance of each view, pixels."""
+        return self.options.inlier_share * _diagonals(self.cameras)
+
+    def subset(self, keep: list[int]) -> _Views:
+        inside = None if self.inside_px is None else [self.inside_px[v] for v in keep]
+        return _Views([self.cameras[v] for v in keep], self.options, inside)
+
+    def outside(self, point: np.ndarray) -> float:
+        """The votes against ``point (3,)``: per silhouette, its pixel distance outside it over
+        the outside distance, at most 1 (0 without silhouettes)."""
+        if self.inside_px is None or not np.isfinite(point).all():
+            return 0.0
+        limits = self.options.outside_share * _diagonals(self.cameras)
+        votes = 0.0
+        for cam, inside, limit in zip(self.cameras, self.inside_px, limits):
+            uv, depth = cam.project(point[None])
+            if depth[0] <= 0 or not np.isfinite(uv).all():
+                continue
+            col, row = np.rint(uv[0]).astype(int)
+            if 0 <= row < inside.shape[0] and 0 <= col < inside.shape[1]:
+                votes += float(np.clip(-inside[row, col] / limit, 0.0, 1.0))
+        return votes
+
+
+def _silhouette_distances(cameras, masks) -> list[np.ndarray] | None:
+    if masks is None:
+        return None
+    shapes = [(cam.height, cam.width) for cam in cameras]
+    if len(masks) != len(cameras) or any(m.shape != s for m, s in zip(masks, shapes)):
+        raise ReconError(f"{len(cameras)} cameras need a mask each of their image's size")
+    return [signed_distance_map(np.asarray(m, bool)) for m in masks]
+
+
+def _diagonals(cameras: Sequence[Camera]) -> np.ndarray:
+    return np.array([float(np.hypot(cam.width, cam.height)) for cam in cameras])
+
+
+def _mirrored_fits_better(views: _Views, uv, confidence, mirror, view) -> bool:
     """Whether the ``view``'s mirrored labels re-project closer to the points the other views
     give than its own (errors capped at the inlier distance, so that one lost keypoint does
     not decide)."""
-    others = [v for v in range(len(cameras)) if v != view]
+    others = [v for v in range(len(views.cameras)) if v != view]
     if len(others) < 2:
         return False
-    points, _ = _robust_points(
-        [cameras[v] for v in others], uv[others], confidence[others], options
-    )
-    cap = _inlier_px(cameras[view], options)
-    used = confidence[view] >= options.min_confidence
+    points, _ = _robust_points(views.subset(others), uv[others], confidence[others])
+    cap = views.inlier_px[view]
+    used = confidence[view] >= views.options.min_confidence
     cost = []
     for labels in (np.arange(uv.shape[1]), mirror):
-        error = reprojection_errors([cameras[view]], points, uv[view, labels][None])[0]
+        error = reprojection_errors([views.cameras[view]], points, uv[view, labels][None])[0]
         ok = used[labels] & np.isfinite(error)
         cost.append(np.minimum(error[ok], cap).sum() + cap * (~ok).sum())
     return bool(cost[1] < cost[0])
 
 
-def _inlier_px(camera: Camera, options: TriangulationOptions) -> float:
-    return options.inlier_share * float(np.hypot(camera.width, camera.height))
-
-
-def _robust_points(cameras, uv, confidence, options) -> tuple[np.ndarray, np.ndarray]:
+def _robust_points(views: _Views, uv, confidence) -> tuple[np.ndarray, np.ndarray]:
     """``(K, 3)`` points and ``(V, K)`` inliers, each keypoint by RANSAC over view pairs."""
+    cameras = views.cameras
     n_views, n_points = confidence.shape
     normalised = np.full(uv.shape, np.nan)
     for v, cam in enumerate(cameras):
         seen = np.isfinite(uv[v]).all(axis=1)
         if seen.any():
             normalised[v, seen] = cam.normalized_from_pixels(uv[v, seen])
-    limits = np.array([_inlier_px(cam, options) for cam in cameras])
     points = np.full((n_points, 3), np.nan)
     inliers = np.zeros((n_views, n_points), bool)
+    threshold = max(views.options.min_confidence, 1e-9)
     for k in range(n_points):
-        threshold = max(options.min_confidence, 1e-9)
-        usable = np.flatnonzero(confidence[:, k] >= threshold)
-        voters = np.flatnonzero(confidence[:, k] > 0)
-        best, best_score = None, 0.0
-        for pair in itertools.combinations(usable, 2):
-            guess = _dlt(cameras, normalised[:, k], confidence[:, k], list(pair))
-            voting = _agreeing(cameras, guess, uv[:, k], voters, limits)
-            score = confidence[voting, k].sum()
-            if score > best_score + 1e-12:
-                best, best_score = voting[confidence[voting, k] >= threshold], score
-        if best is None:
-            continue
-        point = _dlt(cameras, normalised[:, k], confidence[:, k], list(best))
-        agree = _agreeing(cameras, point, uv[:, k], usable, limits)
-        if agree.size >= 2:
-            points[k] = _dlt(cameras, normalised[:, k], confidence[:, k], list(agree))
-            inliers[agree, k] = True
+        weights, keypoint = confidence[:, k], (normalised[:, k], uv[:, k])
+        pairs = itertools.combinations(np.flatnonzero(weights >= threshold), 2)
+        best = max((_scored(views, keypoint, weights, p) for p in pairs), default=None)
+        for _ in range(2):  # again from the confident views that agree, while no worse
+            if best is None or set(best.agreeing) <= set(best.subset):
+                break
+            again = _scored(views, keypoint, weights, tuple(best.agreeing))
+            if again.score < best.score - 1e-12:
+                break
+            best = again
+        if best is not None and best.score > 0 and len(best.agreeing) >= 2:
+            points[k] = best.point
+            inliers[list(best.subset), k] = True
     return points, inliers
 
 
-def _agreeing(cameras, point, uv, usable, limits) -> np.ndarray:
-    """The ``usable`` views in front of which ``point`` re-projects within their limit."""
-    if not np.isfinite(point).all():
-        return np.empty(0, np.int64)
-    keep = []
-    for v in usable:
-        projected, depth = cameras[v].project(point[None])
-        error = np.linalg.norm(projected[0] - uv[v])
-        if depth[0] > 0 and error <= limits[v]:
-            keep.append(v)
-    return np.asarray(keep, np.int64)
+@dataclass(frozen=True, eq=False)
+class _Proposal:
+    """A point triangulated from the views ``subset``: its MSAC score (see :func:`_scored`)
+    and the confident views that agree with it."""
+
+    score: float
+    point: np.ndarray
+    agreeing: np.ndarray
+    subset: tuple
+
+    def __lt__(self, other: _Proposal) -> bool:
+        return self.score < other.score
+
+
+def _scored(views: _Views, keypoint, weights: np.ndarray, subset: tuple) -> _Proposal:
+    """The point ``subset``'s views give one keypoint (``keypoint``: its normalised and pixel
+    detections, each ``(V, 2)``; ``weights (V,)`` the detector's confidence), scored as in
+    MSAC: each view that agrees gives its confidence times ``1 - (error / limit)^2``, each
+    silhouette the point is outside of takes its vote (:meth:`_Views.outside`)."""
+    xy, uv = keypoint
+    point = _dlt(views.cameras, xy, weights, list(subset))
+    limits = views.inlier_px
+    error = np.full(len(weights), np.inf)
+    if np.isfinite(point).all():
+        for v in np.flatnonzero(weights > 0):
+            projected, depth = views.cameras[v].project(point[None])
+            if depth[0] > 0:
+                error[v] = np.linalg.norm(projected[0] - uv[v])
+    agree = error <= limits
+    agreement = np.where(agree, 1.0 - (np.where(agree, error, 0.0) / limits) ** 2, 0.0)
+    score = float(weights @ agreement) - views.outside(point)
+    confident = np.flatnonzero(agree & (weights >= max(views.options.min_confidence, 1e-9)))
+    return _Proposal(score, point, confident, tuple(subset))
 
 
 def _dlt(cameras, xy: np.ndarray, weights: np.ndarray, views: list[int]) -> np.ndarray:

@@ -38,8 +38,10 @@ def keypoint_skeleton(
     detections: Detections,
     options: TriangulationOptions | None = None,
     template: Skeleton | None = None,
+    masks: list[np.ndarray] | None = None,
 ) -> tuple[Skeleton, Triangulated]:
-    """The human skeleton (metres) from ``detections`` in the views of ``cameras``, and the
+    """The human skeleton (metres) from ``detections`` in the views of ``cameras`` (with their
+    ``(H, W) bool`` silhouettes ``masks``, which a landmark must lie inside), and the
     triangulation it came from; the joints no landmark marks (pelvis, chest, neck, and a lost
     leaf) are put where ``template`` (mvcap's 16 human joints; default: mvcap's human) has
     them relative to the others."""
@@ -51,7 +53,7 @@ def keypoint_skeleton(
             f"the pose detector found a person in {(found > 0).sum()} of {len(cameras)} views; "
             "the keypoints method needs two (try --method hull)"
         )
-    result = triangulate(cameras, detections.uv, detections.confidence, options, MIRROR)
+    result = triangulate(cameras, detections.uv, detections.confidence, options, MIRROR, masks)
     joints = joints_from_landmarks(result.points, joint_weights(template))
     joints = _leaves_filled(joints, template.positions)
     lost = [NAMES[j] for j in np.flatnonzero(~np.isfinite(joints).all(axis=1))]

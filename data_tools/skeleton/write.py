@@ -114,7 +114,9 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
                 f"joints ({', '.join(NAMES)}); use --method hull for other skeletons"
             )
         detections = detect_views(views.images)
-        skeleton, result = keypoint_skeleton(views.cameras, detections, template=template)
+        skeleton, result = keypoint_skeleton(
+            views.cameras, detections, template=template, masks=views.masks
+        )
         radii = radii * _stature(skeleton) / _stature(template)
         errors = np.where(result.inliers, result.errors, np.nan)
         return (

@@ -1,5 +1,6 @@
 """Robust triangulation on synthetic views with known points: noise, a wrong view, two wrong
-views outvoted, a view whose left and right labels are swapped, lens distortion."""
+views outvoted (by unconfident views, by the silhouettes), a view whose left and right labels
+are swapped, lens distortion."""
 
 from __future__ import annotations
 
@@ -79,7 +80,37 @@ def test_unconfident_views_that_agree_outvote_two_confident_wrong_ones(scene):
     assert result.inliers[[2, 3]].all() and not result.inliers[[0, 1, 4, 5]].any()
 
 
+def _disk_masks(cameras, points, radius_px: float) -> list[np.ndarray]:
+    """Each view's silhouette of a body made of balls around ``points``."""
+    rows, cols = np.mgrid[0 : cameras[0].height, 0 : cameras[0].width]
+    masks = []
+    for cam in cameras:
+        centres = cam.project(points)[0]
+        d2 = (cols[..., None] - centres[:, 0]) ** 2 + (rows[..., None] - centres[:, 1]) ** 2
+        masks.append((d2 <= radius_px**2).any(axis=-1))
+    return masks
+
+
+def test_the_silhouettes_outvote_two_confident_views_that_agree_on_a_wrong_point(scene):
+    """Views 0 and 1 agree on points 42 cm off (0.95), views 2 and 3 see the right ones (0.8),
+    views 4 and 5 none: the confident pair wins on its own, but its points lie outside the
+    other views' silhouettes of the body (balls of 12 px around the true points)."""
+    cameras, points, uv, _ = scene
+    wrong = np.stack([cam.project(points + [0.3, 0.0, 0.3])[0] for cam in cameras])
+    detections = uv.copy()
+    detections[:2] = wrong[:2]
+    detections[4:] = np.nan
+    confidence = np.array([0.95, 0.95, 0.8, 0.8, 0.0, 0.0])[:, None].repeat(N_POINTS, axis=1)
+    plain = triangulate(cameras, detections, confidence)
+    result = triangulate(cameras, detections, confidence, masks=_disk_masks(cameras, points, 12))
+    assert np.linalg.norm(plain.points - points, axis=1).min() > 0.3
+    assert np.linalg.norm(result.points - points, axis=1).max() < 1e-6
+    assert result.inliers[[2, 3]].all() and not result.inliers[[0, 1]].any()
+
+
 def test_bad_shapes_are_refused(scene):
     cameras, _, uv, _ = scene
     with pytest.raises(ReconError, match="detections"):
         triangulate(cameras[:3], uv, np.ones(uv.shape[:2]))
+    with pytest.raises(ReconError, match="mask"):
+        triangulate(cameras, uv, np.ones(uv.shape[:2]), masks=[np.ones((4, 4), bool)] * 6)
