@@ -86,6 +86,21 @@ def fit_body_to_rims(
     return Skeleton(skeleton.names, skeleton.parents, joints), radii
 
 
+def rim_cost(
+    skeleton: Skeleton,
+    radii: np.ndarray,
+    origins: np.ndarray,
+    directions: np.ndarray,
+    spacing: float,
+) -> float:
+    """The mean soft L1 loss (``2 (sqrt(1 + x^2) - 1)``) of each rim ray's distance from the
+    nearest capsule surface, ``x`` in units of ``spacing``: how well a body (its ``(B,)``
+    radii, metres) explains the silhouettes' outlines, rays as in :func:`fit_body_to_rims`."""
+    surface = _all_distances(origins, directions, skeleton.positions[skeleton.bones]) - radii
+    x = np.abs(surface).min(axis=1) / spacing
+    return float(np.mean(2.0 * (np.sqrt(1.0 + x**2) - 1.0)))
+
+
 def _all_distances(origins, directions, segments) -> np.ndarray:
     """``(N, B)`` distance of every line to every segment ``(B, 2, 3)``."""
     return np.stack(

@@ -4,9 +4,15 @@ The template (the human one, or any skeleton.json with rough bone lengths, stand
 own +Z) is posed (a human one standing, seated and crouched), scaled so that its height in
 that pose is the hull's along the up direction, placed over the hull and turned to several
 headings; from each start the tracker (plain ICP: the hull has no photo-consistency) fits a
-capsule body around the template's bones to the hull, and the fit with the smallest residual
-is kept. Bone lengths stay the template's (scaled): the fit finds the pose, the body fit
-(:mod:`tracking.body_fit`) then the subject's proportions.
+capsule body around the template's bones to the hull. Of the fits whose residual is within 1 %
+of the smallest, the one whose body, fitted to the silhouettes' rim rays, best explains them
+is kept (:func:`tracking.body_fit.rim_cost`): the hull's residual differs by a tenth of a
+millimetre between a right and a wrong arm (a phantom corner of the hull holds a capsule as
+well as the arm does), the rim cost by a third (on a CMU window 0.066 against 0.098); a body
+turned the wrong way is 3 % and more off in the residual, and the rim fit, which moves joints
+and radii, can make it explain the outlines about as well. Bone lengths stay the
+template's (scaled): the fit finds the pose, the body fit (:mod:`tracking.body_fit`) then the
+subject's proportions.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from data_tools.skeleton.starts import (
 )
 from recon.camera import Camera
 from recon.mesh import Mesh
+from tracking.body_fit import fit_body_to_rims, rim_cost
 from tracking.human import capsule_surface
 from tracking.model import build_model, mesh_resolution
 from tracking.observation import Observation
@@ -66,13 +73,15 @@ class HullFit:
     """Attributes: ``skeleton`` (the fitted joints, metres); ``rms`` (the fit's weighted RMS
     residual, metres); ``heading`` (degrees) and ``start`` (its name: the heading, then the
     limb starts tried from it) of the start it came from; ``rms_by_start``: every start's
-    residual (on the coarse search), by name."""
+    residual (on the coarse search), by name; ``rim_cost_by_start``: the rim cost of those
+    compared by it."""
 
     skeleton: Skeleton
     rms: float
     heading: float
     start: str
     rms_by_start: dict[str, float]
+    rim_cost_by_start: dict[str, float]
 
 
 def _axis_names() -> list[str]:
@@ -112,8 +121,12 @@ def fit_template(
     mesh: Mesh,
     up: np.ndarray,
     options: HullFitOptions = HullFitOptions(),
+    rims: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> HullFit:
-    """The template fitted to ``mesh`` (the frame's hull, metres).
+    """The template fitted to ``mesh`` (the frame's hull, metres), fits compared by their rim
+    cost against ``rims`` (the silhouettes' rim rays, origins and directions ``(N, 3)``, as
+    :func:`data_tools.skeleton.rims.rim_rays` gives them at the hull's edge length) or, with
+    none, by their residual.
 
     First from ``options.headings`` upright starts in the template's own pose (a human
     template also seated and crouched, :data:`BODY_STARTS`, each scaled to the hull in that
@@ -123,9 +136,10 @@ def fit_template(
     of the chest). Starts are
     compared on a model and hull sampled twice as coarsely. Of the fits within 10 % of the
     smallest residual, one whose knees do not bend forward is kept (a capsule body's surface
-    is the same seen from the front and from the back; its knees are not); each arm is then
-    started again on its own from the arm starts, kept where the residual falls; the result
-    is fitted at the hull's own sampling."""
+    is the same seen from the front and from the back; its knees are not), and of those within
+    ``_RIM_TIE`` of the smallest residual the one of smallest cost; each arm is then started
+    again on its own from the arm starts, kept where the residual falls clearly or, as small,
+    the cost does; the result is fitted at the hull's own sampling."""
     human = set(LIMB_JOINTS) <= set(template.names)
     template = facing_front(template) if human else template
     edge = mesh_resolution(mesh.vertices, mesh.faces)
@@ -152,22 +166,42 @@ def fit_template(
                 if name.startswith(stage):
                     start = with_limbs(tracker(key).space, fits[key][0].pose, limbs)
                     fits[f"{key}, {name}"] = tracker(key).fit_from(observation, start)
-    key = _plausible_best(tracker, fits, up) if human else min(fits, key=lambda k: fits[k][1])
+    costs: dict[str, float] = {}
+
+    def cost(key: str) -> float:
+        if rims is None:
+            return fits[key][1]
+        if key not in costs:
+            body = bodies[_body_name(key)]
+            joints = tracker(key).space.joints(fits[key][0].pose)
+            posed = Skeleton(body.template.names, body.template.parents, joints)
+            fitted = fit_body_to_rims(posed, body.radii, *rims, edge)
+            costs[key] = rim_cost(*fitted, *rims, edge)
+        return costs[key]
+
+    def better(a: str, b: str) -> bool:
+        """Fit ``a``'s residual is clearly the smaller, or as small and its cost is."""
+        ra, rb = fits[a][1], fits[b][1]
+        return ra * _RIM_TIE < rb or (ra <= _RIM_TIE * rb and cost(a) < cost(b))
+
+    plausible = _plausible(tracker, fits, up) if human else list(fits)
+    smallest = min(fits[k][1] for k in plausible)
+    key = min((k for k in plausible if fits[k][1] <= _RIM_TIE * smallest), key=cost)
     for side in "lr" if human else ():
         for name, limbs in LIMB_STARTS.items():
             if name.startswith("arms"):
                 one = {f"{side}_arm": mirrored(limbs["l_arm"], side), "one side": True}
                 start = with_limbs(tracker(key).space, fits[key][0].pose, one)
-                tried = tracker(key).fit_from(observation, start)
-                if tried[1] < fits[key][1]:
-                    key = f"{key}, {side} {name.removeprefix('arms ')}"
-                    fits[key] = tried
+                tried = f"{key}, {side} {name.removeprefix('arms ')}"
+                fits[tried] = tracker(key).fit_from(observation, start)
+                key = tried if better(tried, key) else key
     body = bodies[_body_name(key)]
     final = _tracker(body.template, body.radii, edge)
     result, rms = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
     skeleton = Skeleton(template.names, template.parents, final.space.joints(result.pose))
     by_start = {k: round(r, 5) for k, (_, r) in fits.items()}
-    return HullFit(skeleton, rms, float(key.split()[0]), key, by_start)
+    by_cost = {k: round(c, 4) for k, c in costs.items()}
+    return HullFit(skeleton, rms, float(key.split()[0]), key, by_start, by_cost)
 
 
 def _body_name(key: str) -> str:
@@ -176,17 +210,20 @@ def _body_name(key: str) -> str:
 
 
 _TIE = 1.1  # fits within this factor of the smallest residual are equally good
+# Fits within this factor of each other's residual are told apart by their rim cost: a right
+# and a wrong arm differ by under 0.5 % (002_05: 0.3 %), a body turned the wrong way by 3 %
+# and more, with a rim fit that explains the outlines about as well (005_12).
+_RIM_TIE = 1.01
 _KNEE_BEND = np.deg2rad(15.0)  # a knee bent more than this is bent one way or the other
 
 
-def _plausible_best(tracker, fits: dict, up: np.ndarray) -> str:
-    """Of the fits within ``_TIE`` of the smallest residual, the one with the fewest knees
-    bent forward (then the smallest residual); ``tracker(key)`` is the fit's tracker."""
+def _plausible(tracker, fits: dict, up: np.ndarray) -> list[str]:
+    """Of the fits within ``_TIE`` of the smallest residual, those with the fewest knees bent
+    forward; ``tracker(key)`` is the fit's tracker."""
     smallest = min(rms for _, rms in fits.values())
     tied = [k for k, (_, rms) in fits.items() if rms <= _TIE * smallest]
-    return min(
-        tied, key=lambda k: (_knees_forward(tracker(k).space, fits[k][0].pose, up), fits[k][1])
-    )
+    knees = {k: _knees_forward(tracker(k).space, fits[k][0].pose, up) for k in tied}
+    return [k for k in tied if knees[k] == min(knees.values())]
 
 
 def _knees_forward(space: PoseSpace, pose: Pose, up: np.ndarray) -> int:

@@ -69,8 +69,8 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     views = _fit_views(frame_views(capture, options.frame), options.exclude)
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
-    start, radii, record = _start(views, mesh, options)
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
+    start, radii, record = _start(views, mesh, rays, options)
     skeleton, radii = fit_body_to_rims(start, radii, *rays, edge, options.body)
     record |= {
         "method": options.method,
@@ -102,8 +102,9 @@ def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:
     return FrameViews(views.frame, cameras, [views.images[i] for i in keep], masks)
 
 
-def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
-    """The skeleton the body fit starts from, its radii and what the method measured."""
+def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions):
+    """The skeleton the body fit starts from, its radii and what the method measured (the
+    hull method compares its fits by how well they explain the rim ``rays``)."""
     template, radii = template_body(options.template)
     if options.method == "keypoints":
         from data_tools.skeleton.keypoints import detect_views, keypoint_skeleton
@@ -130,7 +131,7 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
             },
         )
     up = up_direction(mesh, views.cameras, options.hull.up)
-    fit = fit_template(template, radii, mesh, up, options.hull)
+    fit = fit_template(template, radii, mesh, up, options.hull, rays)
     scale = _stature(fit.skeleton) / max(_stature(template), 1e-9)
     return (
         fit.skeleton,
@@ -140,6 +141,7 @@ def _start(views: FrameViews, mesh: Mesh, options: SkeletonOptions):
             "heading_deg": fit.heading,
             "start": fit.start,
             "rms_m_by_start": fit.rms_by_start,
+            "rim_cost_by_start": fit.rim_cost_by_start,
         },
     )
 

@@ -22,7 +22,7 @@ from data_tools.synth.humanoid import make_humanoid
 from data_tools.synth.render import BodyRenderer, Lighting
 from recon.mesh import Mesh
 from recon.visual_hull import HullOptions, visual_hull
-from tracking.body_fit import fit_body_to_rims
+from tracking.body_fit import fit_body_to_rims, rim_cost
 from tracking.capsules import line_segment_distances
 from tracking.human import human_template
 from tracking.model import build_model
@@ -120,6 +120,27 @@ def test_the_body_fit_moves_joints_onto_the_medial_axis(seen):
     limbs = [4, 5, 7, 8, 10, 11, 13, 14]  # forearms, upper arms, thighs, shins: seen whole
     pixel = 4.5 / cameras[0].focal  # metres per pixel at the subject, 4.5 m away (1 cm)
     assert np.abs(fitted_radii - radii)[limbs].max() < 1.5 * pixel
+
+
+def test_the_rim_cost_tells_a_wrong_arm_from_the_right_one(seen):
+    """The true body explains its silhouettes' outlines; with the left arm swung forward by
+    50 degrees the rays of the real arm touch no capsule, also after the rim fit from it."""
+    truth, cameras, masks = seen
+    _, radii = human_template()
+    rays = rim_rays(cameras, masks, truth.positions.mean(axis=0), EDGE)
+    turn = Rotation.from_rotvec([np.deg2rad(50.0), 0.0, 0.0])
+    wrong = truth.positions.copy()
+    shoulder = truth.names.index("l_shoulder")
+    for joint in ("l_elbow", "l_hand"):
+        j = truth.names.index(joint)
+        wrong[j] = truth.positions[shoulder] + turn.apply(
+            truth.positions[j] - truth.positions[shoulder]
+        )
+    wrong_arm = Skeleton(truth.names, truth.parents, wrong)
+    right = rim_cost(truth, radii, *rays, EDGE)
+    assert right < 0.6 * rim_cost(wrong_arm, radii, *rays, EDGE), right
+    refitted = fit_body_to_rims(wrong_arm, radii, *rays, EDGE)
+    assert right < 0.8 * rim_cost(*refitted, *rays, EDGE), (right, rim_cost(*refitted, *rays, EDGE))
 
 
 def test_three_views_loose_hull_the_rims_still_hold_the_body(seen):
