@@ -8,7 +8,7 @@ the proposal with the largest sum of the confidences of the views that agree wit
 (re-projection within ``inlier_px``) is kept, unconfident views voting too (a wrist seen behind
 the body: on a CMU window two views that agreed on a wrong wrist at 0.98 and 0.90 outvoted two
 right ones at 0.87 and 0.75, and three more saw it right at under 0.2), and it is triangulated
-again from the confident views that agree, weighted by the detector's confidence.
+again from the confident views that agree, weighted by the detector's confidence (twice).
 
 With silhouettes, each view whose silhouette a proposal falls outside of votes against it, up
 to a whole view's weight: a joint lies inside the body, so inside every silhouette (on a CMU window
@@ -194,11 +194,11 @@ def _robust_points(views: _Views, uv, confidence) -> tuple[np.ndarray, np.ndarra
         weights, keypoint = confidence[:, k], (normalised[:, k], uv[:, k])
         pairs = itertools.combinations(np.flatnonzero(weights >= threshold), 2)
         best = max((_scored(views, keypoint, weights, p) for p in pairs), default=None)
-        for _ in range(2):  # again from the confident views that agree, while no worse
+        for _ in range(2):  # again from the confident views that agree
             if best is None or set(best.agreeing) <= set(best.subset):
                 break
             again = _scored(views, keypoint, weights, tuple(best.agreeing))
-            if again.score < best.score - 1e-12:
+            if again.score <= 0 or len(again.agreeing) < 2:
                 break
             best = again
         if best is not None and best.score > 0 and len(best.agreeing) >= 2:
