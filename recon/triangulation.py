@@ -3,12 +3,13 @@ linear triangulation in undistorted coordinates, and per view a choice between t
 labels and their mirror image (a detector that sees a person from behind swaps left and right).
 
 Each keypoint is found on its own: every pair of views that detects it confidently proposes a
-point (DLT on the undistorted, normalised image coordinates, so lens distortion is respected);
-the proposal with the largest sum of the confidences of the views that agree with it
-(re-projection within ``inlier_px``) is kept, unconfident views voting too (a wrist seen behind
+point (DLT on the undistorted, normalised image coordinates, so lens distortion is respected),
+scored as in MSAC: each view that agrees with it (re-projection within ``inlier_px``) gives its
+confidence times ``1 - (error / limit)^2``, unconfident views voting too (a wrist seen behind
 the body: on a CMU window two views that agreed on a wrong wrist at 0.98 and 0.90 outvoted two
-right ones at 0.87 and 0.75, and three more saw it right at under 0.2), and it is triangulated
-again from the confident views that agree, weighted by the detector's confidence (twice).
+right ones at 0.87 and 0.75, and three more saw it right at under 0.2). The best is
+triangulated again from the confident views that agree, weighted by the detector's confidence
+(twice).
 
 With silhouettes, each view whose silhouette a proposal falls outside of votes against it, up
 to a whole view's weight: a joint lies inside the body, so inside every silhouette (on a CMU window
@@ -86,8 +87,8 @@ def triangulate(
         mirror: ``(K,) int`` the label each keypoint has in the mirror image (left and right
             exchanged), or ``None``: each view is then taken as labelled. With it, every view
             whose mirrored labels agree better with the other views is mirrored.
-        masks: ``V`` silhouettes ``(H, W) bool``, or ``None``; with them a proposal loses a
-            vote for each view it projects outside of (see the module docstring).
+        masks: ``V`` silhouettes ``(H, W) bool``, or ``None``; with them a proposal loses up
+            to a vote for each view it projects outside of (see the module docstring).
     """
     uv = np.asarray(uv, dtype=np.float64)
     confidence = np.where(np.isfinite(uv).all(axis=2), np.asarray(confidence, float), 0.0)
@@ -126,22 +127,37 @@ class _Views:
         """``(V,)`` the agreement distance of each view, pixels."""
         return self.options.inlier_share * _diagonals(self.cameras)
 
+    @property
+    def confident(self) -> float:
+        """The confidence from which a detection is triangulated from (above 0)."""
+        return max(self.options.min_confidence, 1e-9)
+
     def subset(self, keep: list[int]) -> _Views:
         inside = None if self.inside_px is None else [self.inside_px[v] for v in keep]
         return _Views([self.cameras[v] for v in keep], self.options, inside)
 
-    def outside(self, point: np.ndarray) -> float:
-        """The votes against ``point (3,)``: per silhouette, its pixel distance outside it over
-        the outside distance, at most 1 (0 without silhouettes)."""
-        if self.inside_px is None or not np.isfinite(point).all():
+    def project(self, point: np.ndarray) -> np.ndarray:
+        """``(V, 2)`` pixels of ``point (3,)`` in each view, NaN where it is not in front."""
+        projected = np.full((len(self.cameras), 2), np.nan)
+        if np.isfinite(point).all():
+            for v, cam in enumerate(self.cameras):
+                uv, depth = cam.project(point[None])
+                if depth[0] > 0:
+                    projected[v] = uv[0]
+        return projected
+
+    def outside(self, projected: np.ndarray) -> float:
+        """The votes against a point whose pixels are ``projected`` (``(V, 2)``, NaN: not in
+        front): per silhouette, its pixel distance outside it over the outside distance, at
+        most 1 (0 without silhouettes)."""
+        if self.inside_px is None:
             return 0.0
         limits = self.options.outside_share * _diagonals(self.cameras)
         votes = 0.0
-        for cam, inside, limit in zip(self.cameras, self.inside_px, limits):
-            uv, depth = cam.project(point[None])
-            if depth[0] <= 0 or not np.isfinite(uv).all():
+        for uv, inside, limit in zip(projected, self.inside_px, limits):
+            if not np.isfinite(uv).all():
                 continue
-            col, row = np.rint(uv[0]).astype(int)
+            col, row = np.rint(uv).astype(int)
             if 0 <= row < inside.shape[0] and 0 <= col < inside.shape[1]:
                 votes += float(np.clip(-inside[row, col] / limit, 0.0, 1.0))
         return votes
@@ -189,11 +205,11 @@ def _robust_points(views: _Views, uv, confidence) -> tuple[np.ndarray, np.ndarra
             normalised[v, seen] = cam.normalized_from_pixels(uv[v, seen])
     points = np.full((n_points, 3), np.nan)
     inliers = np.zeros((n_views, n_points), bool)
-    threshold = max(views.options.min_confidence, 1e-9)
     for k in range(n_points):
         weights, keypoint = confidence[:, k], (normalised[:, k], uv[:, k])
-        pairs = itertools.combinations(np.flatnonzero(weights >= threshold), 2)
-        best = max((_scored(views, keypoint, weights, p) for p in pairs), default=None)
+        pairs = itertools.combinations(np.flatnonzero(weights >= views.confident), 2)
+        proposals = (_scored(views, keypoint, weights, p) for p in pairs)
+        best = max(proposals, key=lambda proposal: proposal.score, default=None)
         for _ in range(2):  # again from the confident views that agree
             if best is None or set(best.agreeing) <= set(best.subset):
                 break
@@ -217,9 +233,6 @@ class _Proposal:
     agreeing: np.ndarray
     subset: tuple
 
-    def __lt__(self, other: _Proposal) -> bool:
-        return self.score < other.score
-
 
 def _scored(views: _Views, keypoint, weights: np.ndarray, subset: tuple) -> _Proposal:
     """The point ``subset``'s views give one keypoint (``keypoint``: its normalised and pixel
@@ -228,17 +241,13 @@ def _scored(views: _Views, keypoint, weights: np.ndarray, subset: tuple) -> _Pro
     silhouette the point is outside of takes its vote (:meth:`_Views.outside`)."""
     xy, uv = keypoint
     point = _dlt(views.cameras, xy, weights, list(subset))
+    projected = views.project(point)
+    error = np.where(weights > 0, np.linalg.norm(projected - uv, axis=1), np.nan)
+    error = np.nan_to_num(error, nan=np.inf)
     limits = views.inlier_px
-    error = np.full(len(weights), np.inf)
-    if np.isfinite(point).all():
-        for v in np.flatnonzero(weights > 0):
-            projected, depth = views.cameras[v].project(point[None])
-            if depth[0] > 0:
-                error[v] = np.linalg.norm(projected[0] - uv[v])
-    agree = error <= limits
-    agreement = np.where(agree, 1.0 - (np.where(agree, error, 0.0) / limits) ** 2, 0.0)
-    score = float(weights @ agreement) - views.outside(point)
-    confident = np.flatnonzero(agree & (weights >= max(views.options.min_confidence, 1e-9)))
+    agreement = np.maximum(1.0 - (error / limits) ** 2, 0.0)
+    score = float(weights @ agreement) - views.outside(projected)
+    confident = np.flatnonzero((error <= limits) & (weights >= views.confident))
     return _Proposal(score, point, confident, tuple(subset))
 
 
