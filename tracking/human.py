@@ -1,10 +1,14 @@
 """mvcap's human skeleton: 16 joints, their tree, and a template body to start fits from.
 
-The joints are those of the synthetic humanoid and of the BVH retargeting: the pelvis (the
-root, between the hips), the chest (the spine's middle), the neck (the base of the head), the
-head's centre, shoulders, elbows, hands (the palm's centre), hips, knees and ankles. The
-template stands upright along +Z, facing -Y with its left on +X, in a relaxed A-pose (arms 40
-degrees out from the vertical), 1.75 m tall, feet on z = 0.
+The joints are those of the synthetic humanoid and of the BVH retargeting, placed as a
+character rig places them (iClone's, CMU's, SMPL's): the pelvis (the root) just over the hips'
+midpoint, 4 % of the way from the hips to the shoulders; the chest at the small of the back, 28 %
+of the way up, where the spine bends (the bone from the pelvis to it is the lower torso, the
+one from it to the neck the upper torso, rigid as the rib cage is); the neck at the base of the
+neck, 30 % of the way from the shoulders to the head; the head's centre, shoulders, elbows,
+hands (the palm's centre), hips, knees and ankles. The template stands upright along +Z,
+facing -Y with its left on +X, in a relaxed A-pose (arms 40 degrees out from the vertical),
+1.75 m tall, feet on z = 0.
 """
 
 from __future__ import annotations
@@ -18,14 +22,14 @@ HEIGHT = 1.75  # metres: the template's height, from the soles to the top of the
 
 # name: (parent, template position (metres), radius of the bone ending here (metres))
 TEMPLATE = {
-    "pelvis": (None, (0.0, 0.0, 1.05), 0.0),
-    "chest": ("pelvis", (0.0, 0.0, 1.28), 0.13),
-    "neck": ("chest", (0.0, 0.0, 1.55), 0.05),
+    "pelvis": (None, (0.0, 0.0, 0.90), 0.0),
+    "chest": ("pelvis", (0.0, 0.0, 1.03), 0.13),
+    "neck": ("chest", (0.0, 0.0, 1.49), 0.11),
     "head": ("neck", (0.0, 0.0, 1.65), 0.10),
-    "l_shoulder": ("chest", (0.19, 0.0, 1.42), 0.05),
+    "l_shoulder": ("chest", (0.19, 0.0, 1.42), 0.06),
     "l_elbow": ("l_shoulder", (0.383, 0.0, 1.190), 0.045),
     "l_hand": ("l_elbow", (0.601, 0.0, 0.930), 0.04),
-    "r_shoulder": ("chest", (-0.19, 0.0, 1.42), 0.05),
+    "r_shoulder": ("chest", (-0.19, 0.0, 1.42), 0.06),
     "r_elbow": ("r_shoulder", (-0.383, 0.0, 1.190), 0.045),
     "r_hand": ("r_elbow", (-0.601, 0.0, 0.930), 0.04),
     "l_hip": ("pelvis", (0.12, 0.0, 0.88), 0.08),

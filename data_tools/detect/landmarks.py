@@ -11,7 +11,8 @@ of the wrist and the index and pinky knuckles (the palm's centre). The pelvis, c
 which no landmark marks, are put where a template skeleton has them (:func:`spine_shares`):
 the pelvis and chest a share of the way from the hips' midpoint to the shoulders', the neck a
 share of the way from the shoulders' midpoint to the head; mvcap's human (tracking/human.py)
-has them at 31 %, 74 % and 57 %, the BVH scenes' rigs at about 4 %, 26 % and 29 %. Hips,
+has them where a character rig does, at 4 %, 28 % and 30 % (the BVH scenes' iClone rig about
+4 %, 24-28 % and 30-33 %). Hips,
 knees, ankles, shoulders and elbows are the landmarks of the same name. docs/skeleton.md
 measures what the definitions cost.
 """

@@ -28,8 +28,11 @@ from data_tools.skeleton.starts import (
     LIMB_STARTS,
     PosedBody,
     facing_front,
+    limb_positions,
     mirrored,
     start_pose,
+    torso_twist,
+    untwisted,
     with_limbs,
 )
 from recon.camera import Camera
@@ -134,9 +137,11 @@ def fit_template(
     set otherwise, and from the three best fits so far with the legs in a stride
     (:data:`LIMB_STARTS`: the ICP does not swing a limb from the A-pose to one held in front
     of the chest). Starts are
-    compared on a model and hull sampled twice as coarsely. Of the fits within 10 % of the
-    smallest residual, one whose knees do not bend forward is kept (a capsule body's surface
-    is the same seen from the front and from the back; its knees are not), and of those within
+    compared on a model and hull sampled twice as coarsely. Fits whose torso is twisted half
+    round are dropped (a capsule body's upper torso fits the same turned half round, arms
+    hanging); of the others within 10 % of the smallest residual, one whose knees do not bend
+    forward is kept (a capsule body's surface is the same seen from the front and from the
+    back; its knees are not), and of those within
     ``_RIM_TIE`` of the smallest residual the one of smallest cost; each arm is then started
     again on its own from the arm starts, kept where the residual falls clearly or, as small,
     the cost does; the result is fitted at the hull's own sampling."""
@@ -160,8 +165,17 @@ def fit_template(
     def tracker(key: str) -> Tracker:
         return trackers[_body_name(key)]
 
+    def twisted(key: str) -> bool:
+        return _implausible(tracker(key).space, fits[key][0].pose, up)[0]
+
+    for key in sorted(filter(twisted, fits), key=lambda k: fits[k][1])[:2] if human else ():
+        for name, start in zip(
+            ("upper turned", "lower turned"), untwisted(tracker(key).space, fits[key][0].pose)
+        ):
+            fits[f"{key}, {name}"] = tracker(key).fit_from(observation, start)
     for stage, count in (("arms", 4), ("legs", 3)) if human else ():
-        for key in sorted(fits, key=lambda k: fits[k][1])[:count]:
+        straight = [k for k in fits if not twisted(k)] or list(fits)
+        for key in sorted(straight, key=lambda k: fits[k][1])[:count]:
             for name, limbs in LIMB_STARTS.items():
                 if name.startswith(stage):
                     start = with_limbs(tracker(key).space, fits[key][0].pose, limbs)
@@ -215,21 +229,33 @@ _TIE = 1.1  # fits within this factor of the smallest residual are equally good
 # and more, with a rim fit that explains the outlines about as well (005_12).
 _RIM_TIE = 1.01
 _KNEE_BEND = np.deg2rad(15.0)  # a knee bent more than this is bent one way or the other
+# A person turns the shoulders against the hips by 60 degrees at most; a capsule body whose
+# upper torso is turned half round fits a symmetric hull (arms hanging) as well as a right one.
+_TWIST_LIMIT = np.deg2rad(90.0)
 
 
 def _plausible(tracker, fits: dict, up: np.ndarray) -> list[str]:
-    """Of the fits within ``_TIE`` of the smallest residual, those with the fewest knees bent
-    forward; ``tracker(key)`` is the fit's tracker."""
-    smallest = min(rms for _, rms in fits.values())
-    tied = [k for k, (_, rms) in fits.items() if rms <= _TIE * smallest]
-    knees = {k: _knees_forward(tracker(k).space, fits[k][0].pose, up) for k in tied}
-    return [k for k in tied if knees[k] == min(knees.values())]
+    """The fits whose torso is not twisted past ``_TWIST_LIMIT`` (all, if every one is), of
+    those the ones within ``_TIE`` of their smallest residual, and of those the ones with the
+    fewest knees bent forward; ``tracker(key)`` is the fit's tracker."""
+    faults = {k: _implausible(tracker(k).space, fit.pose, up) for k, (fit, _) in fits.items()}
+    upright = [k for k in fits if not faults[k][0]] or list(fits)
+    smallest = min(fits[k][1] for k in upright)
+    tied = [k for k in upright if fits[k][1] <= _TIE * smallest]
+    fewest = min(faults[k][1] for k in tied)
+    return [k for k in tied if faults[k][1] == fewest]
 
 
-def _knees_forward(space: PoseSpace, pose: Pose, up: np.ndarray) -> int:
-    """How many knees of a human pose bend towards where the hips face."""
-    names, joints = space.skeleton.names, space.joints(pose)
-    at = {name: joints[names.index(name)] for name in LIMB_JOINTS}
+def _implausible(space: PoseSpace, pose: Pose, up: np.ndarray) -> tuple[bool, int]:
+    """Whether a human pose has its torso twisted past ``_TWIST_LIMIT``, and how many knees
+    bend towards where the hips face."""
+    at = limb_positions(space, pose)
+    return abs(torso_twist(at)[1]) > _TWIST_LIMIT, _knees_forward(at, up)
+
+
+def _knees_forward(at: dict[str, np.ndarray], up: np.ndarray) -> int:
+    """How many knees of a human pose (``at``: limb joint positions) bend towards where the
+    hips face."""
     facing = np.cross(at["l_hip"] - at["r_hip"], up)
     facing /= max(np.linalg.norm(facing), 1e-12)
     count = 0

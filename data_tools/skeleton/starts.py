@@ -74,6 +74,46 @@ def mirrored(directions, side: str):
     return [np.array(d) * [-1.0, 1.0, 1.0] for d in directions]
 
 
+def limb_positions(space: PoseSpace, pose: Pose) -> dict[str, np.ndarray]:
+    """The ``(3,)`` positions of a human pose's limb joints (:data:`LIMB_JOINTS`), by name."""
+    names, joints = space.skeleton.names, space.joints(pose)
+    return {name: joints[names.index(name)] for name in LIMB_JOINTS}
+
+
+def torso_twist(at: dict[str, np.ndarray]) -> tuple[np.ndarray, float]:
+    """The trunk's unit direction (the hips' midpoint to the shoulders') and the angle
+    (radians, right-handed about it) the shoulders' line is turned by from the hips'."""
+    trunk = (at["l_shoulder"] + at["r_shoulder"] - at["l_hip"] - at["r_hip"]) / 2
+    trunk /= max(np.linalg.norm(trunk), 1e-12)
+    hips, shoulders = (at[f"l_{j}"] - at[f"r_{j}"] for j in ("hip", "shoulder"))
+    hips, shoulders = (v - (v @ trunk) * trunk for v in (hips, shoulders))
+    return trunk, float(np.arctan2(np.cross(hips, shoulders) @ trunk, hips @ shoulders))
+
+
+def untwisted(space: PoseSpace, pose: Pose) -> tuple[Pose, Pose]:
+    """A human pose with the shoulders turned onto the hips' line: its upper body (the chest
+    and what hangs from it) turned about the trunk, and its lower body (the pelvis and the
+    legs) turned the other way instead."""
+    trunk, angle = torso_twist(limb_positions(space, pose))
+    turn = Rotation.from_rotvec(-angle * trunk).as_matrix()
+    upper = _subtree(space.skeleton, space.skeleton.index("chest"))
+    turned_upper, turned_lower = pose.rotations.copy(), pose.rotations.copy()
+    turned_upper[upper] = turn @ turned_upper[upper]
+    turned_lower[~upper] = turn.T @ turned_lower[~upper]
+    return Pose(pose.root, turned_upper), Pose(pose.root, turned_lower)
+
+
+def _subtree(skeleton: Skeleton, joint: int) -> np.ndarray:
+    """``(J,) bool``: ``joint`` and the joints below it."""
+
+    def below(k: int) -> bool:
+        while k >= 0 and k != joint:
+            k = skeleton.parents[k]
+        return k == joint
+
+    return np.array([below(k) for k in range(skeleton.n_joints)])
+
+
 def facing_front(template: Skeleton) -> Skeleton:
     """A human template turned about +Z so that its left hip lies on +X of its right one: the
     frame (facing -Y) :data:`LIMB_STARTS` are written in (a skeleton.json of a recorded frame

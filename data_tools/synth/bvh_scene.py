@@ -2,10 +2,8 @@
 
 The clip is mapped onto the humanoid's 16-joint skeleton (:mod:`data_tools.synth.mocap`); the
 skeleton's reference is a T-pose built from the clip, each frame's pose keeps the clip's joint
-rotations (limb twists included) and its root. The capsules are the humanoid's, scaled to the
-clip's stature, except the torso: two capsules, the lower (pelvis to chest, the chest joint low
-on the spine) and the upper (chest to the base of the neck), so the shoulders have a body between
-them, and slightly thicker clavicles to fill the shoulders. Frame ids are the clip's frame
+rotations (limb twists included) and its root. The capsules are the humanoid's (mvcap's human
+template's), scaled to the clip's stature. Frame ids are the clip's frame
 numbers, so a capture says which clip frame each image shows. The ground truth is the capsule
 body's own kinematics, exact whatever the mapping leaves out.
 """
@@ -23,32 +21,14 @@ from data_tools.synth.humanoid import humanoid_skeleton
 from data_tools.synth.measure import part_gap
 from data_tools.synth.mocap import MappedMotion, read_mocap, retarget
 from data_tools.synth.scene import SynthScene
-from data_tools.synth.texture import FaceTexture, random_texture
+from data_tools.synth.texture import body_textures
 from recon.camera import Camera
+from tracking.human import TEMPLATE
 from tracking.skeleton import Skeleton
 
 CONTACT_GAP = 0.01  # metres: non-adjacent parts closer than this touch
 IMAGE_MARGIN = 0.05  # share of the image's width and height kept clear on each side
 ELEVATIONS_DEG = (-3, 6, 15)  # the humanoid's
-# Capsule radius of each bone (named after its child joint) for the humanoid's stature, metres:
-# the humanoid's but for the upper torso ("neck") and the clavicles ("*_shoulder").
-_RADII = {
-    "chest": 0.13,
-    "neck": 0.11,
-    "head": 0.10,
-    "l_shoulder": 0.06,
-    "l_elbow": 0.045,
-    "l_hand": 0.04,
-    "r_shoulder": 0.06,
-    "r_elbow": 0.045,
-    "r_hand": 0.04,
-    "l_hip": 0.08,
-    "l_knee": 0.07,
-    "l_ankle": 0.055,
-    "r_hip": 0.08,
-    "r_knee": 0.07,
-    "r_ankle": 0.055,
-}
 # Bones a forearm (with its hand: bone "l_hand"/"r_hand") may touch: torso, head, pelvis, thighs.
 _BODY_BONES = ("chest", "neck", "head", "l_hip", "r_hip", "l_knee", "r_knee")
 
@@ -75,7 +55,7 @@ def make_bvh_scene(
     reference = retarget(motion)
     rng = np.random.default_rng(seed)
     radii = body_radii(reference.skeleton)
-    body = CapsuleBody(reference.skeleton, radii, _textures(reference.skeleton, radii, rng))
+    body = CapsuleBody(reference.skeleton, radii, body_textures(reference.skeleton, radii, rng))
     poses = [reference.pose(motion, t) for t in frames]
     pairs = non_adjacent_pairs(body.skeleton)
     frame_ids = [f"{t:06d}" for t in frames]
@@ -104,18 +84,6 @@ def make_bvh_scene(
 HEAD = "face"  # the head's look (notes["head"]): captures made before it had none
 
 
-def _textures(skeleton: Skeleton, radii: np.ndarray, rng: np.random.Generator) -> tuple:
-    """A random texture per bone, the head's with a face: the reference pose faces -Y (its
-    left on +X, up +Z)."""
-    textures = [random_texture(rng) for _ in radii]
-    head = skeleton.bone_names.index("head")
-    centre = skeleton.positions[skeleton.index("head")]
-    textures[head] = FaceTexture(
-        textures[head], centre, np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, 1.0]), radii[head]
-    )
-    return tuple(textures)
-
-
 def clip_frames(n_frames: int, start: int, stop: int | None, step: int) -> list[int]:
     """Clip frame numbers ``range(start, stop, step)``, checked against a clip of ``n_frames``."""
     stop = n_frames if stop is None else stop
@@ -133,9 +101,9 @@ def capture_fps(motion: MappedMotion, step: int) -> float:
 
 
 def body_radii(skeleton: Skeleton) -> np.ndarray:
-    """``(B,) float64`` capsule radii (metres), ``_RADII`` scaled by the stature (head joint
-    above the ankles in the reference) over the humanoid's."""
-    return np.array([_RADII[name] for name in skeleton.bone_names]) * (
+    """``(B,) float64`` capsule radii (metres), the human template's scaled by the stature (head
+    joint above the ankles in the reference) over the humanoid's."""
+    return np.array([TEMPLATE[name][2] for name in skeleton.bone_names]) * (
         _stature(skeleton) / _stature(humanoid_skeleton())
     )
 

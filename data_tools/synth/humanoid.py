@@ -1,7 +1,9 @@
 """A capsule human, 1.75 m tall, doing contact-heavy moves over 24 frames.
 
-16 joints, 15 capsules (torso, neck, head, clavicles, upper arms, forearms with the hand, the two
-halves of the pelvis, thighs and shins; each bone is named after its child joint), standing on the
+16 joints, 15 capsules (the lower and the upper torso, the head with the neck, clavicles, upper
+arms, forearms with the hand, the two halves of the pelvis, thighs and shins; the head has a
+face; each bone is named
+after its child joint: the upper torso is "neck"), standing on the
 floor (z = 0) facing -Y, its left on +X. Frame 0 is the reference pose: a relaxed A-pose, arms
 well away from the body, where a tracker builds its model. Then hands on hips (t3-t4), through
 arms held forward (t6) to arms folded across the chest (t8-t9: the left forearm against the
@@ -29,7 +31,7 @@ from data_tools.synth.cameras import ring_cameras
 from data_tools.synth.legs import plant_leg
 from data_tools.synth.measure import part_gap
 from data_tools.synth.scene import SynthScene
-from data_tools.synth.texture import random_texture
+from data_tools.synth.texture import body_textures
 from tracking.human import TEMPLATE
 from tracking.kinematics import world_rotations
 from tracking.skeleton import Skeleton
@@ -80,7 +82,7 @@ _CONTACTS = {
         ("r", "r_hand", "r_hip", (0.0, 1.0, 0.0)),
     ],
     "arms_folded": [
-        ("l", "l_hand", "chest", (1.0, 0.0, 0.0)),
+        ("l", "l_hand", "neck", (1.0, 0.0, 0.0)),
         ("r", "r_hand", "l_hand", (1.0, 0.0, 0.0)),
     ],
     "hand_on_shoulder": [("r", "r_hand", "l_shoulder", (0.0, 1.0, 0.0))],
@@ -111,7 +113,7 @@ def make_humanoid(seed: int = 0, n_cameras: int = 15, resolution=(1024, 768)) ->
     rng = np.random.default_rng(seed)
     skeleton = humanoid_skeleton()
     radii = np.array([_JOINTS[name][2] for name in skeleton.bone_names])
-    body = CapsuleBody(skeleton, radii, tuple(random_texture(rng) for _ in radii))
+    body = CapsuleBody(skeleton, radii, body_textures(skeleton, radii, rng))
     keys = {name: _key_pose(body, name) for name in _KEYS}
     motion = _arm_motion(keys)
     poses = [_pose(body, motion(t), t) for t in range(N_FRAMES)]

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tracking.skeleton import Skeleton
+
 
 @dataclass(frozen=True)
 class SolidTexture:
@@ -88,3 +90,15 @@ class FaceTexture:
         colour[front & eyes], colour[front & mouth] = _EYES, _LIPS
         detail = 0.5 * (self.detail.albedo(points) - self.detail.base)
         return np.clip(colour + detail, 0.03, 1.0)
+
+
+def body_textures(skeleton: Skeleton, radii: np.ndarray, rng: np.random.Generator) -> tuple:
+    """A random texture per bone of a capsule human, the head's with a face: its reference
+    pose faces -Y (its left on +X, up +Z)."""
+    textures = [random_texture(rng) for _ in radii]
+    head = skeleton.bone_names.index("head")
+    centre = skeleton.positions[skeleton.index("head")]
+    textures[head] = FaceTexture(
+        textures[head], centre, np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, 1.0]), radii[head]
+    )
+    return tuple(textures)
