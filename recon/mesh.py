@@ -34,6 +34,11 @@ class Mesh:
     def n_vertices(self) -> int:
         return len(self.vertices)
 
+    def volume(self) -> float:
+        """The enclosed volume of a closed mesh, in the vertices' unit cubed (the divergence
+        theorem: the signed tetrahedra from the origin to each face)."""
+        return abs(float(np.linalg.det(self.vertices[self.faces]).sum())) / 6
+
     def with_vertex_normals(self) -> Mesh:
         """This mesh with area-weighted vertex normals computed from its faces."""
         return Mesh(

@@ -15,8 +15,11 @@ from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import read_skeleton, write_skeleton
 from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import (
+    LOOSE_HULL,
     HullFitOptions,
     fit_template,
+    hull_to_body,
+    refit_arms,
     template_radii,
     up_direction,
 )
@@ -70,8 +73,12 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
-    start, radii, record = _start(views, mesh, rays, options)
-    skeleton, radii = fit_body_to_rims(start, radii, *rays, edge, options.body)
+    start, start_radii, record = _start(views, mesh, rays, options)
+    skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
+    if options.method == "keypoints":
+        body = start_radii * _stature(skeleton) / _stature(start)
+        skeleton, radii, checked = _arms_checked(skeleton, radii, body, mesh, views, rays, options)
+        record |= checked
     record |= {
         "method": options.method,
         "frame": views.frame,
@@ -87,6 +94,23 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     write_image(root / "skeleton.png", picture)
     write_json(root / FIT_RECORD, record)
     return record
+
+
+def _arms_checked(skeleton, radii, body_radii, mesh, views, rays, options):
+    """The detector's skeleton (after the body fit) with its arms started again on the hull
+    (:func:`refit_arms`) and fitted to the rims again where one moved, unless the hull is loose
+    (more than :data:`LOOSE_HULL` times the body's volume, its capsules at ``body_radii``: the
+    template's, at the skeleton's stature); its joints, radii and what was done."""
+    ratio = hull_to_body(mesh, skeleton, body_radii)
+    record = {"hull_to_body": round(ratio, 3), "arms_started_again": []}
+    if ratio >= LOOSE_HULL:
+        return skeleton, radii, record
+    up = up_direction(mesh, views.cameras, options.hull.up)
+    refit, record["arms_started_again"] = refit_arms(skeleton, radii, mesh, up, rays)
+    if record["arms_started_again"]:
+        edge = mesh_resolution(mesh.vertices, mesh.faces)
+        skeleton, radii = fit_body_to_rims(refit, radii, *rays, edge, options.body)
+    return skeleton, radii, record
 
 
 def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:

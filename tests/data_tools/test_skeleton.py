@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import sys
 
+import cv2
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -14,7 +15,12 @@ from scipy.spatial.transform import Rotation
 from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
-from data_tools.skeleton.hull_fit import fit_template
+from data_tools.skeleton.hull_fit import (
+    LOOSE_HULL,
+    fit_template,
+    hull_to_body,
+    refit_arms,
+)
 from data_tools.skeleton.rims import rim_rays
 from data_tools.skeleton.starts import limb_positions, torso_twist, untwisted, with_limbs
 from data_tools.synth.body import Pose as BodyPose
@@ -174,6 +180,49 @@ def test_the_rim_cost_tells_a_wrong_arm_from_the_right_one(seen):
     assert right < 0.8 * rim_cost(*refitted, *rays, EDGE), (right, rim_cost(*refitted, *rays, EDGE))
 
 
+def arm_held_forward(truth: Skeleton) -> Skeleton:
+    """``truth`` with its left arm held straight out in front instead."""
+    wrong = truth.positions.copy()
+    shoulder = truth.positions[truth.names.index("l_shoulder")]
+    for joint, reach in (("l_elbow", 0.28), ("l_hand", 0.52)):
+        wrong[truth.names.index(joint)] = shoulder + [0.0, -reach, 0.0]
+    return Skeleton(truth.names, truth.parents, wrong)
+
+
+def test_an_arm_the_detector_got_wrong_is_found_again_on_the_hull(seen):
+    """The true skeleton with its left arm held straight out in front (a wrong elbow and hand,
+    as two views that agree on a wrong wrist give): the arm starts find the arm held out to the
+    side again;
+    the right arm, already right, is kept as it was."""
+    truth, cameras, masks = seen
+    _, radii = human_template()
+    hull = visual_hull(cameras, masks, HullOptions()).mesh
+    rays = rim_rays(cameras, masks, truth.positions.mean(axis=0), EDGE)
+    wrong_arm = arm_held_forward(truth)
+    wrong = wrong_arm.positions
+    refit, taken = refit_arms(wrong_arm, radii, hull, np.array([0.0, 0.0, 1.0]), rays)
+    left = [truth.names.index(j) for j in ("l_elbow", "l_hand")]
+    others = np.setdiff1d(np.arange(16), left)
+    assert {t.split()[0] for t in taken} == {"l"}, taken
+    assert np.array_equal(refit.positions[others], wrong[others])
+    fitted, _ = fit_body_to_rims(refit, radii, *rays, EDGE)  # as `mvcap skeleton` goes on
+    error = np.linalg.norm(fitted.positions - truth.positions, axis=1)
+    assert error[left].max() < 0.03, error[left].round(3)  # measured 0.5 cm, 0.2 cm
+
+
+def test_a_hull_from_loose_masks_is_told_from_a_tight_one(seen):
+    """The arms are checked on the hull only where it is tight (docs/skeleton.md): 8 views of
+    the body, and the same masks 7 pixels too wide all round (a loose segmentation)."""
+    truth, cameras, masks = seen
+    _, radii = human_template()
+    loose = [cv2.dilate(m.astype(np.uint8), np.ones((15, 15), np.uint8)) > 0 for m in masks]
+    tight_ratio, loose_ratio = (
+        hull_to_body(visual_hull(cameras, m, HullOptions()).mesh, truth, radii)
+        for m in (masks, loose)
+    )
+    assert 1.0 < tight_ratio < 1.25 and loose_ratio > 2 * LOOSE_HULL  # measured 1.11, 4.91
+
+
 def test_three_views_loose_hull_the_rims_still_hold_the_body(seen):
     """Three cameras: the visual hull is fatter than the body (its corners are where no
     camera sees an edge), the rays through the silhouettes' outlines still touch the body."""
@@ -181,16 +230,11 @@ def test_three_views_loose_hull_the_rims_still_hold_the_body(seen):
     three = [0, 3, 5]
     hull = visual_hull([cameras[i] for i in three], [masks[i] for i in three], HullOptions())
     eight = visual_hull(cameras, masks, HullOptions())
-    assert volume(hull.mesh) > 1.15 * volume(eight.mesh)  # measured 1.20
+    assert hull.mesh.volume() > 1.15 * eight.mesh.volume()  # measured 1.20
     before, after, _ = body_fit_errors(
         truth, [cameras[i] for i in three], [masks[i] for i in three]
     )
     assert after.mean() < 0.8 * before.mean(), (before.mean(), after.mean())
-
-
-def volume(mesh: Mesh) -> float:
-    """A closed mesh's volume, m^3 (the divergence theorem)."""
-    return abs(np.linalg.det(mesh.vertices[mesh.faces]).sum()) / 6
 
 
 def test_the_distance_of_a_line_to_a_segment():

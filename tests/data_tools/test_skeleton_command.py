@@ -22,6 +22,7 @@ from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available
 from data_tools.files.images import read_image
 from data_tools.files.skeleton import read_skeleton
 from data_tools.files.track import read_track
+from data_tools.skeleton.hull_fit import LOOSE_HULL
 
 NO_POSE = pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {INSTALL}")
 HELD_OUT = "cam02"  # seen from the front, detected at frame 0; the other 7 views place every joint
@@ -109,6 +110,8 @@ def test_the_keypoints_method_places_every_joint_near_the_truth(keypoint_capture
     record = json.loads((keypoint_capture / "skeleton_fit.json").read_text())
     assert record["method"] == "keypoints" and record["excluded"] == [HELD_OUT]
     assert HELD_OUT not in record["cameras"] and len(record["cameras"]) == 7
+    # 7 views of the capsule body: a tight hull, so the arms were checked on it
+    assert 1.0 < record["hull_to_body"] < LOOSE_HULL and "arms_started_again" in record
     assert_picture(keypoint_capture, 8)
 
 

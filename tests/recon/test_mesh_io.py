@@ -142,3 +142,12 @@ def test_a_list_property_on_vertices_is_not_kept_as_an_attribute(tmp_path, binar
     np.testing.assert_array_equal(mesh.vertices, [[0, 1, 2], [4, 5, 6]])
     assert set(mesh.attributes) == {"n_views"}
     np.testing.assert_array_equal(mesh.attributes["n_views"], [3, 4])
+
+
+def test_the_volume_of_a_closed_mesh_wherever_it_is():
+    """A box 2 x 3 x 0.5 (its 12 triangles, either orientation) far from the origin."""
+    corners = np.array([[x, y, z] for x in (0, 2) for y in (0, 3) for z in (0, 0.5)]) + 40.0
+    quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    faces = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
+    assert Mesh(corners, faces).volume() == pytest.approx(3.0)
+    assert Mesh(corners, faces[:, ::-1]).volume() == pytest.approx(3.0)
