@@ -20,18 +20,22 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from data_tools.errors import CaptureError
+from data_tools.skeleton.search import (
+    RIM_TIE,
+    SEARCH_COARSENING,
+    FitCosts,
+    arm_restarts,
+    body_tracker,
+)
 from data_tools.skeleton.starts import (
     BODY_STARTS,
     LIMB_JOINTS,
     LIMB_STARTS,
     PosedBody,
-    aligning,
     facing_front,
     limb_positions,
-    mirrored,
     start_pose,
     torso_twist,
     untwisted,
@@ -39,18 +43,14 @@ from data_tools.skeleton.starts import (
 )
 from recon.camera import Camera
 from recon.mesh import Mesh
-from tracking.body_fit import fit_body_to_rims, rim_cost
-from tracking.human import capsule_surface
-from tracking.model import build_model, mesh_resolution
+from tracking.model import mesh_resolution
 from tracking.observation import Observation
 from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
-from tracking.template import TemplateOptions
-from tracking.tracker import Tracker, TrackOptions
+from tracking.tracker import Tracker
 
 _AXES = np.vstack([np.eye(3), -np.eye(3)])
 _SNAP_DEGREES = 25.0  # an up direction this close to a world axis is that axis
-_SEARCH_COARSENING = 2  # the starts are compared at twice the edge (a quarter of the points)
 _RADIUS_SHARE = 0.15  # of its length: a bone's radius in a template that gives none
 
 
@@ -144,20 +144,20 @@ def fit_template(
     hanging); of the others within 10 % of the smallest residual, one whose knees do not bend
     forward is kept (a capsule body's surface is the same seen from the front and from the
     back; its knees are not), and of those within
-    ``_RIM_TIE`` of the smallest residual the one of smallest cost; each arm is then started
+    ``RIM_TIE`` of the smallest residual the one of smallest cost; each arm is then started
     again on its own from the arm starts, kept where the residual falls clearly or, as small,
     the cost does; the result is fitted at the hull's own sampling."""
     human = set(LIMB_JOINTS) <= set(template.names)
     template = facing_front(template) if human else template
     edge = mesh_resolution(mesh.vertices, mesh.faces)
-    every = _SEARCH_COARSENING**2
+    every = SEARCH_COARSENING**2
     observation = Observation(mesh.vertices[::every], mesh.normals[::every])
     bodies = {
         name: PosedBody.posed(template, radii, shape, mesh, up)
         for name, shape in (BODY_STARTS if human else {"standing": {}}).items()
     }
-    coarse = _SEARCH_COARSENING * edge
-    trackers = {name: _tracker(b.template, b.radii, coarse) for name, b in bodies.items()}
+    coarse = SEARCH_COARSENING * edge
+    trackers = {name: body_tracker(b.template, b.radii, coarse) for name, b in bodies.items()}
     fits = {}
     for name, body in bodies.items():
         for heading in np.arange(options.headings) * 360.0 / options.headings:
@@ -182,139 +182,19 @@ def fit_template(
                 if name.startswith(stage):
                     start = with_limbs(tracker(key).space, fits[key][0].pose, limbs)
                     fits[f"{key}, {name}"] = tracker(key).fit_from(observation, start)
-    costs = _Costs(fits, tracker, lambda key: bodies[_body_name(key)], rims, edge)
+    costs = FitCosts(fits, tracker, lambda key: bodies[_body_name(key)], rims, edge)
     plausible = _plausible(tracker, fits, up) if human else list(fits)
     smallest = min(fits[k][1] for k in plausible)
-    key = min((k for k in plausible if fits[k][1] <= _RIM_TIE * smallest), key=costs)
+    key = min((k for k in plausible if fits[k][1] <= RIM_TIE * smallest), key=costs)
     for side in "lr" if human else ():
-        key = _arm_restarts(tracker(key), observation, fits, key, side, costs.better)
+        key = arm_restarts(tracker(key), observation, fits, key, side, costs.better)
     body = bodies[_body_name(key)]
-    final = _tracker(body.template, body.radii, edge)
+    final = body_tracker(body.template, body.radii, edge)
     result, rms = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
     skeleton = Skeleton(template.names, template.parents, final.space.joints(result.pose))
     by_start = {k: round(r, 5) for k, (_, r) in fits.items()}
     by_cost = {k: round(c, 4) for k, c in costs.known.items()}
     return HullFit(skeleton, rms, float(key.split()[0]), key, by_start, by_cost)
-
-
-def refit_arms(
-    skeleton: Skeleton,
-    radii: np.ndarray,
-    mesh: Mesh,
-    up: np.ndarray,
-    rims: tuple[np.ndarray, np.ndarray],
-) -> tuple[Skeleton, list[str]]:
-    """A human ``skeleton`` (metres; a detector's, triangulated) with each arm started again
-    on ``mesh`` (the frame's hull) from the arm starts (:data:`LIMB_STARTS`), its own bone
-    lengths kept: the skeleton is fitted to the hull by the tracker, then each arm is moved
-    to another start's fit where that fit's residual is clearly smaller or, as small, its
-    body explains the ``rims`` better (as :func:`fit_template` compares them). A hand the
-    detector lost, or an elbow two wrong views agreed on, is found on the hull. Returns the
-    skeleton with the elbows and hands of the moved arms replaced, and the starts taken. The
-    arms are set in the detected pose, not in its fit: a wrong elbow pulls the whole fit off
-    (on a CMU window it moved every joint by 5 cm). The caller leaves a loose hull out
-    (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
-    edge = mesh_resolution(mesh.vertices, mesh.faces)
-    every = _SEARCH_COARSENING**2
-    observation = Observation(mesh.vertices[::every], mesh.normals[::every])
-    template, start = _own_frame(skeleton, up)
-    tracker = _tracker(template, radii, _SEARCH_COARSENING * edge)
-    fits = {"detected": tracker.fit_from(observation, start)}
-    body = PosedBody(template, radii, start.rotations)
-    costs = _Costs(fits, lambda _: tracker, lambda _: body, rims, edge)
-    key, moved = "detected", []
-    for side in "lr":
-        kept = _arm_restarts(
-            tracker, observation, fits, key, side, costs.better, {"detected": start}
-        )
-        moved += [] if kept == key else [f"{side}_elbow", f"{side}_hand"]
-        key = kept
-    joints = skeleton.positions.copy()
-    if moved:
-        final = _tracker(template, radii, edge)
-        fitted, _ = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
-        index = [skeleton.index(name) for name in moved]
-        joints[index] = final.space.joints(fitted.pose)[index]
-    taken = key.removeprefix("detected").removeprefix(", ")
-    return Skeleton(skeleton.names, skeleton.parents, joints), taken.split(", ") if taken else []
-
-
-def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:
-    """The volume of ``mesh`` (a closed hull, metres) over the body's: the union of the
-    capsules of radii ``radii`` ``(B,)`` around the bones, counted on a grid of half the
-    hull's edge."""
-    step = mesh_resolution(mesh.vertices, mesh.faces) / 2
-    ends = skeleton.positions[skeleton.bones]
-    low, high = skeleton.positions.min(axis=0) - radii.max(), skeleton.positions.max(axis=0)
-    axes = [np.arange(a, b + radii.max() + step, step) for a, b in zip(low, high)]
-    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    inside = np.zeros(len(points), dtype=bool)
-    for (a, b), radius in zip(ends, radii):
-        along = np.clip((points - a) @ (b - a) / max((b - a) @ (b - a), 1e-12), 0.0, 1.0)
-        inside |= np.linalg.norm(points - a - along[:, None] * (b - a), axis=1) < radius
-    return mesh.volume() / (inside.sum() * step**3)
-
-
-def _own_frame(skeleton: Skeleton, up: np.ndarray) -> tuple[Skeleton, Pose]:
-    """A human skeleton as a template in the frame of :data:`LIMB_STARTS` (up +Z, its left
-    hip on +X of its right), and the pose that puts it back where it is."""
-    to_template = aligning(up).T
-    across = to_template @ (
-        skeleton.positions[skeleton.index("l_hip")] - skeleton.positions[skeleton.index("r_hip")]
-    )
-    turn = Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
-    to_template = turn @ to_template
-    template = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ to_template.T)
-    rotations = np.tile(to_template.T, (skeleton.n_joints, 1, 1))
-    return template, Pose(skeleton.positions[0].copy(), rotations)
-
-
-def _arm_restarts(
-    tracker: Tracker,
-    observation: Observation,
-    fits: dict,
-    key: str,
-    side: str,
-    better,
-    poses: dict[str, Pose] | None = None,
-) -> str:
-    """The arm on ``side`` of fit ``key`` started again from each arm start, set in that fit's
-    pose (or in ``poses[key]``, given); the fits go into ``fits``. Returns the key of the fit
-    kept, judged by ``better(tried, kept)``."""
-    poses = poses or {}
-    for name, limbs in LIMB_STARTS.items():
-        if name.startswith("arms"):
-            one = {f"{side}_arm": mirrored(limbs["l_arm"], side), "one side": True}
-            start = with_limbs(tracker.space, poses.get(key, fits[key][0].pose), one)
-            tried = f"{key}, {side} {name.removeprefix('arms ')}"
-            fits[tried] = tracker.fit_from(observation, start)
-            key = tried if better(tried, key) else key
-    return key
-
-
-class _Costs:
-    """The rim cost of fits by key (computed once; the residual where there are no rims):
-    the body of a fit, fitted to the rim rays, and how well it explains them."""
-
-    def __init__(self, fits: dict, tracker, body, rims, edge: float):
-        self.fits, self.tracker, self.body, self.rims, self.edge = fits, tracker, body, rims, edge
-        self.known: dict[str, float] = {}
-
-    def __call__(self, key: str) -> float:
-        if self.rims is None:
-            return self.fits[key][1]
-        if key not in self.known:
-            body = self.body(key)
-            joints = self.tracker(key).space.joints(self.fits[key][0].pose)
-            posed = Skeleton(body.template.names, body.template.parents, joints)
-            fitted = fit_body_to_rims(posed, body.radii, *self.rims, self.edge)
-            self.known[key] = rim_cost(*fitted, *self.rims, self.edge)
-        return self.known[key]
-
-    def better(self, a: str, b: str) -> bool:
-        """Fit ``a``'s residual is clearly the smaller, or as small and its cost is."""
-        ra, rb = self.fits[a][1], self.fits[b][1]
-        return ra * _RIM_TIE < rb or (ra <= _RIM_TIE * rb and self(a) < self(b))
 
 
 def _body_name(key: str) -> str:
@@ -323,17 +203,6 @@ def _body_name(key: str) -> str:
 
 
 _TIE = 1.1  # fits within this factor of the smallest residual are equally good
-# Fits within this factor of each other's residual are told apart by their rim cost: a right
-# and a wrong arm differ by under 0.5 % (002_05: 0.3 %), a body turned the wrong way by 3 %
-# and more, with a rim fit that explains the outlines about as well (005_12).
-_RIM_TIE = 1.01
-# A hull this many times the body's volume holds room for an arm where there is none: the
-# hull and the outlines no longer tell the right arm from a wrong one. Measured (the body's
-# capsules at the template's radii): 1.04-1.20 on the CMU windows and the humanoid (12 and 8
-# cameras; 1.33 from 3 of the humanoid's 8 views), 2.26 on the Pose2Sim demo's 3 views and 2.35
-# on the uu recording's (its chair inside the masks), where a 1-2 % fall of the residual took
-# wrong arms.
-LOOSE_HULL = 1.6
 _KNEE_BEND = np.deg2rad(15.0)  # a knee bent more than this is bent one way or the other
 # A person turns the shoulders against the hips by 60 degrees at most; a capsule body whose
 # upper torso is turned half round fits a symmetric hull (arms hanging) as well as a right one.
@@ -374,9 +243,3 @@ def _knees_forward(at: dict[str, np.ndarray], up: np.ndarray) -> int:
         bent = np.arccos(np.clip(thigh @ shin, -1, 1)) > _KNEE_BEND
         count += int(bent and (shin - (shin @ thigh) * thigh) @ facing > 0)
     return count
-
-
-def _tracker(template: Skeleton, radii: np.ndarray, edge: float) -> Tracker:
-    vertices, normals, faces = capsule_surface(template, radii, edge)
-    model = build_model(template, vertices, normals, faces, options=TemplateOptions(fit=False))
-    return Tracker(model, TrackOptions(method="icp"))

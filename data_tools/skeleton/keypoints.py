@@ -73,7 +73,7 @@ def _leaves_filled(joints: np.ndarray, rest: np.ndarray) -> np.ndarray:
     """``(16, 3)`` with a lost hand, ankle or head put where the template (joints ``rest``)
     has it: its bone continues the parent's bone, with the template's length ratio to it (a
     small, fast hand is the landmark detectors lose first; the arm check of
-    :func:`data_tools.skeleton.hull_fit.refit_arms` then looks for it on the hull)."""
+    :func:`data_tools.skeleton.arm_check.refit_arms` then looks for it on the hull)."""
     parents = _parents()
     joints = joints.copy()
     for j in range(len(NAMES)):

@@ -13,16 +13,9 @@ from data_tools.errors import CaptureError
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import read_skeleton, write_skeleton
+from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
-from data_tools.skeleton.hull_fit import (
-    LOOSE_HULL,
-    HullFitOptions,
-    fit_template,
-    hull_to_body,
-    refit_arms,
-    template_radii,
-    up_direction,
-)
+from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.rims import rim_rays
 from recon.mesh import Mesh

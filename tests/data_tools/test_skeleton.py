@@ -15,12 +15,8 @@ from scipy.spatial.transform import Rotation
 from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
 from data_tools.errors import CaptureError
-from data_tools.skeleton.hull_fit import (
-    LOOSE_HULL,
-    fit_template,
-    hull_to_body,
-    refit_arms,
-)
+from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
+from data_tools.skeleton.hull_fit import fit_template
 from data_tools.skeleton.rims import rim_rays
 from data_tools.skeleton.starts import limb_positions, torso_twist, untwisted, with_limbs
 from data_tools.synth.body import Pose as BodyPose

@@ -22,7 +22,7 @@ from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available
 from data_tools.files.images import read_image
 from data_tools.files.skeleton import read_skeleton
 from data_tools.files.track import read_track
-from data_tools.skeleton.hull_fit import LOOSE_HULL
+from data_tools.skeleton.arm_check import LOOSE_HULL
 
 NO_POSE = pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {INSTALL}")
 HELD_OUT = "cam02"  # seen from the front, detected at frame 0; the other 7 views place every joint

@@ -1,0 +1,102 @@
+"""The keypoints method's arms checked on the frame's visual hull: a hand the detector lost,
+or an elbow that the confident views agree on wrongly, is a whole arm off while the rest of the
+skeleton is right; each arm is started again on the hull from the hull fit's arm starts and
+kept where the fit is better (:mod:`data_tools.skeleton.search`). Not on a loose hull, which
+has room for an arm where there is none (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from data_tools.skeleton.search import (
+    SEARCH_COARSENING,
+    FitCosts,
+    arm_restarts,
+    body_tracker,
+)
+from data_tools.skeleton.starts import PosedBody, aligning
+from recon.mesh import Mesh
+from tracking.model import mesh_resolution
+from tracking.observation import Observation
+from tracking.pose import Pose
+from tracking.skeleton import Skeleton
+
+# A hull this many times the body's volume holds room for an arm where there is none: the
+# hull and the outlines no longer tell the right arm from a wrong one. Measured (the body's
+# capsules at the template's radii): 1.06-1.27 on the CMU windows and the humanoid (12 and 8
+# cameras), 2.26 on the Pose2Sim demo's 3 views and 2.35 on the uu recording's (its chair
+# inside the masks), where a 1-2 % fall of the residual took wrong arms.
+LOOSE_HULL = 1.6
+
+
+def refit_arms(
+    skeleton: Skeleton,
+    radii: np.ndarray,
+    mesh: Mesh,
+    up: np.ndarray,
+    rims: tuple[np.ndarray, np.ndarray],
+) -> tuple[Skeleton, list[str]]:
+    """A human ``skeleton`` (metres; a detector's, triangulated) with each arm started again
+    on ``mesh`` (the frame's hull) from the arm starts (:data:`LIMB_STARTS`), its own bone
+    lengths kept: the skeleton is fitted to the hull by the tracker, then each arm is moved
+    to another start's fit where that fit's residual is clearly smaller or, as small, its
+    body explains the ``rims`` better (as :func:`fit_template` compares them). A hand the
+    detector lost, or an elbow two wrong views agreed on, is found on the hull. Returns the
+    skeleton with the elbows and hands of the moved arms replaced, and the starts taken. The
+    arms are set in the detected pose, not in its fit: a wrong elbow pulls the whole fit off
+    (on a CMU window it moved every joint by 5 cm). The caller leaves a loose hull out
+    (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
+    edge = mesh_resolution(mesh.vertices, mesh.faces)
+    every = SEARCH_COARSENING**2
+    observation = Observation(mesh.vertices[::every], mesh.normals[::every])
+    template, start = _own_frame(skeleton, up)
+    tracker = body_tracker(template, radii, SEARCH_COARSENING * edge)
+    fits = {"detected": tracker.fit_from(observation, start)}
+    body = PosedBody(template, radii, start.rotations)
+    costs = FitCosts(fits, lambda _: tracker, lambda _: body, rims, edge)
+    key, moved = "detected", []
+    for side in "lr":
+        kept = arm_restarts(
+            tracker, observation, fits, key, side, costs.better, {"detected": start}
+        )
+        moved += [] if kept == key else [f"{side}_elbow", f"{side}_hand"]
+        key = kept
+    joints = skeleton.positions.copy()
+    if moved:
+        final = body_tracker(template, radii, edge)
+        fitted, _ = final.fit_from(Observation(mesh.vertices, mesh.normals), fits[key][0].pose)
+        index = [skeleton.index(name) for name in moved]
+        joints[index] = final.space.joints(fitted.pose)[index]
+    taken = key.removeprefix("detected").removeprefix(", ")
+    return Skeleton(skeleton.names, skeleton.parents, joints), taken.split(", ") if taken else []
+
+
+def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:
+    """The volume of ``mesh`` (a closed hull, metres) over the body's: the union of the
+    capsules of radii ``radii`` ``(B,)`` around the bones, counted on a grid of half the
+    hull's edge."""
+    step = mesh_resolution(mesh.vertices, mesh.faces) / 2
+    ends = skeleton.positions[skeleton.bones]
+    low, high = skeleton.positions.min(axis=0) - radii.max(), skeleton.positions.max(axis=0)
+    axes = [np.arange(a, b + radii.max() + step, step) for a, b in zip(low, high)]
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    inside = np.zeros(len(points), dtype=bool)
+    for (a, b), radius in zip(ends, radii):
+        along = np.clip((points - a) @ (b - a) / max((b - a) @ (b - a), 1e-12), 0.0, 1.0)
+        inside |= np.linalg.norm(points - a - along[:, None] * (b - a), axis=1) < radius
+    return mesh.volume() / (inside.sum() * step**3)
+
+
+def _own_frame(skeleton: Skeleton, up: np.ndarray) -> tuple[Skeleton, Pose]:
+    """A human skeleton as a template in the frame of :data:`LIMB_STARTS` (up +Z, its left
+    hip on +X of its right), and the pose that puts it back where it is."""
+    to_template = aligning(up).T
+    across = to_template @ (
+        skeleton.positions[skeleton.index("l_hip")] - skeleton.positions[skeleton.index("r_hip")]
+    )
+    turn = Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
+    to_template = turn @ to_template
+    template = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ to_template.T)
+    rotations = np.tile(to_template.T, (skeleton.n_joints, 1, 1))
+    return template, Pose(skeleton.positions[0].copy(), rotations)
