@@ -110,6 +110,36 @@ class PoseDetector(_MediaPipePose):
         uv = np.array([[m.x * width - 0.5, m.y * height - 0.5] for m in marks])
         return uv, np.array([m.visibility for m in marks])
 
+    def detect_any_way_up(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """:meth:`detect`, and where nobody is found upright, the image turned by 90, 180 and
+        270 degrees, the turn whose landmarks are the most confident kept (turned back to the
+        image's pixels); also how many quarter turns that was (0: upright). The detector finds
+        people by an upright face and torso; a body bent over, crouched or lying, or seen
+        from behind, is often found turned (on a CMU crouch: nobody in 12 views upright, a
+        person in 5 of them turned)."""
+        uv, confidence = self.detect(image)
+        kept = 0
+        for turns in (1, 2, 3) if not confidence.any() else ():
+            turned_uv, turned_confidence = self.detect(np.ascontiguousarray(np.rot90(image, turns)))
+            if turned_confidence.sum() > confidence.sum():
+                uv, confidence, kept = (
+                    unturned(turned_uv, turns, image.shape[:2]),
+                    turned_confidence,
+                    turns,
+                )
+        return uv, confidence, kept
+
+
+def unturned(uv: np.ndarray, turns: int, shape: tuple[int, int]) -> np.ndarray:
+    """``(N, 2)`` pixels (centres at integers) of ``np.rot90(image, turns)`` as pixels of
+    ``image`` of ``shape`` ``(H, W)``: each quarter turn back maps ``(x, y)`` to
+    ``(h - 1 - y, x)``, ``h`` the height of the image turned that far."""
+    uv = np.asarray(uv, dtype=np.float64)
+    for level in range(turns, 0, -1):
+        height = shape[1] if level % 2 else shape[0]
+        uv = np.stack([height - 1 - uv[:, 1], uv[:, 0]], axis=1)
+    return uv
+
 
 class PersonSegmenter(_MediaPipePose):
     """MediaPipe Pose's segmentation: the most prominent person's silhouette, a probability

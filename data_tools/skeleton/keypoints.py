@@ -20,17 +20,20 @@ from tracking.skeleton import Skeleton
 
 @dataclass(frozen=True, eq=False)
 class Detections:
-    """Attributes: ``uv (V, 33, 2)`` pixels (NaN: not found), ``confidence (V, 33)``."""
+    """Attributes: ``uv (V, 33, 2)`` pixels (NaN: not found), ``confidence (V, 33)``,
+    ``turns (V,)`` the quarter turns of the image the person was found in (0: upright)."""
 
     uv: np.ndarray
     confidence: np.ndarray
+    turns: np.ndarray
 
 
 def detect_views(images: list[np.ndarray]) -> Detections:
-    """MediaPipe Pose in each ``(H, W, 3) uint8`` RGB image."""
+    """MediaPipe Pose in each ``(H, W, 3) uint8`` RGB image, any way up."""
     with PoseDetector() as detector:
-        found = [detector.detect(image) for image in images]
-    return Detections(np.stack([uv for uv, _ in found]), np.stack([c for _, c in found]))
+        found = [detector.detect_any_way_up(image) for image in images]
+    uv, confidence, turns = zip(*found)
+    return Detections(np.stack(uv), np.stack(confidence), np.array(turns))
 
 
 def keypoint_skeleton(

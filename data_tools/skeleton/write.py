@@ -142,6 +142,9 @@ def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions)
             radii,
             {
                 "mirrored_views": [c.name for c, s in zip(views.cameras, result.swapped) if s],
+                "views_found_turned": [
+                    c.name for c, t in zip(views.cameras, detections.turns) if t
+                ],
                 "median_reprojection_px": {
                     c.name: _rounded(_median(e)) for c, e in zip(views.cameras, errors)
                 },

@@ -13,7 +13,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from data_tools.detect.landmarks import joint_weights, joints_from_landmarks, spine_shares
-from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available, require_mediapipe
+from data_tools.detect.mediapipe_models import (
+    INSTALL,
+    mediapipe_available,
+    require_mediapipe,
+    unturned,
+)
 from data_tools.errors import CaptureError
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.hull_fit import fit_template
@@ -299,3 +304,15 @@ def test_without_the_pose_extra_the_detector_says_what_to_install(monkeypatch):
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(CaptureError, match="make pose"):
         require_mediapipe()
+
+
+@pytest.mark.parametrize("turns", [1, 2, 3])
+def test_a_landmark_found_in_a_turned_image_is_put_back_where_it_is(turns):
+    """The detector's fallback for a body bent over or lying: a pixel of ``np.rot90(image,
+    turns)`` goes back to the pixel of the image it shows."""
+    image = np.zeros((5, 7), dtype=np.uint8)
+    marks = np.array([[0, 0], [6, 4], [1, 3], [5, 1]])
+    image[marks[:, 1], marks[:, 0]] = np.arange(1, 5)
+    turned = np.rot90(image, turns)
+    found = np.array([np.argwhere(turned == k + 1)[0][::-1] for k in range(4)])  # (x, y)
+    assert np.array_equal(unturned(found, turns, image.shape), marks)

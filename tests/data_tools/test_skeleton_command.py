@@ -1,6 +1,7 @@
 """`mvcap skeleton`, `mvcap eval --keypoints` and `mvcap ingest --masks segmentation` run from
 the command line on a small synthetic human (8 cameras at 640x480, frames 0-1: MediaPipe finds
-the capsule body in half of these views, none at lower resolutions) with its true joints, and
+the capsule body upright in 5 of the 7 fitted views, in the other two turned; none at lower
+resolutions) with its true joints, and
 the segmentation on one frame of the real uu recording. The detector's cases skip, with what to
 install, where the ``pose`` extra is missing; so that they are checked there too, the missing
 extra's one-line errors are run with MediaPipe hidden. The other bad input is in
@@ -19,7 +20,7 @@ import pytest
 from data_tools.capture.load import load_capture
 from data_tools.cli import main
 from data_tools.detect.mediapipe_models import INSTALL, mediapipe_available
-from data_tools.files.images import read_image
+from data_tools.files.images import read_image, write_image
 from data_tools.files.skeleton import read_skeleton
 from data_tools.files.track import read_track
 from data_tools.skeleton.arm_check import LOOSE_HULL
@@ -103,11 +104,12 @@ def test_the_hull_method_fits_the_human_and_keeps_an_old_skeleton_without_force(
 @NO_POSE
 def test_the_keypoints_method_places_every_joint_near_the_truth(keypoint_capture):
     error, edge = joint_errors(keypoint_capture)
-    # MediaPipe on capsule renderings, 5 of the 7 views detecting: measured 1.7 edges mean
-    # (2.6 cm); the knees and the left ankle 4-8.5 edges (on a straight capsule leg neither the
-    # detector nor the outlines place the knee: the thigh is 1.5 cm thicker than the shin)
-    assert error.mean() < 2 * edge and error.max() < 10 * edge, (error.round(3), edge)
+    # MediaPipe on capsule renderings: 5 of the 7 views find the person upright, cam04 and
+    # cam05 (seen from behind) only turned; measured 0.38 edges mean (0.6 cm), 1.6 the worst
+    # (a knee). Upright alone it was 1.7 edges mean and the knees 4-8.5 edges off.
+    assert error.mean() < edge and error.max() < 4 * edge, (error.round(3), edge)
     record = json.loads((keypoint_capture / "skeleton_fit.json").read_text())
+    assert record["views_found_turned"] == ["cam04", "cam05"], record["views_found_turned"]
     assert record["method"] == "keypoints" and record["excluded"] == [HELD_OUT]
     assert HELD_OUT not in record["cameras"] and len(record["cameras"]) == 7
     # 7 views of the capsule body: a tight hull, so the arms were checked on it
@@ -213,13 +215,16 @@ def test_ingest_segmentation_masks_match_background_subtraction_on_the_uu_record
 @NO_POSE
 def test_a_person_seen_in_one_view_is_one_line_from_the_process(capture):
     """MediaPipe's own notes to file descriptor 2 (some written by its threads) do not stand
-    around the error: run as a user runs it, in a process of its own."""
-    argv = [
-        "skeleton",
-        str(capture),
-        "--exclude",
-        "cam00,cam01,cam03,cam06,cam07",
-    ]  # cam02 sees one
+    around the error: run as a user runs it, in a process of its own. Views left: cam02, and
+    cam04 and cam05 with the person painted out (the room's grey: nobody, any way up)."""
+    for path in [
+        *(capture / "images" / "cam04").iterdir(),
+        *(capture / "images" / "cam05").iterdir(),
+    ]:
+        image = read_image(path)
+        grey = np.broadcast_to(np.median(image, axis=(0, 1)), image.shape)
+        write_image(path, grey.astype(np.uint8))
+    argv = ["skeleton", str(capture), "--exclude", "cam00,cam01,cam03,cam06,cam07"]
     result = subprocess.run(
         [sys.executable, "-m", "data_tools.cli", *argv], capture_output=True, text=True
     )
