@@ -75,17 +75,22 @@ def refit_arms(
 def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:
     """The volume of ``mesh`` (a closed hull, metres) over the body's: the union of the
     capsules of radii ``radii`` ``(B,)`` around the bones, counted on a grid of half the
-    hull's edge."""
-    step = mesh_resolution(mesh.vertices, mesh.faces) / 2
-    ends = skeleton.positions[skeleton.bones]
-    low, high = skeleton.positions.min(axis=0) - radii.max(), skeleton.positions.max(axis=0)
-    axes = [np.arange(a, b + radii.max() + step, step) for a, b in zip(low, high)]
+    hull's edge, coarser where that would pass :data:`_GRID_POINTS` (a fine hull of a large
+    subject)."""
+    low = skeleton.positions.min(axis=0) - radii.max()
+    high = skeleton.positions.max(axis=0) + radii.max()
+    box = float(np.prod(high - low))
+    step = max(mesh_resolution(mesh.vertices, mesh.faces) / 2, (box / _GRID_POINTS) ** (1 / 3))
+    axes = [np.arange(a, b + step, step) for a, b in zip(low, high)]
     points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     inside = np.zeros(len(points), dtype=bool)
-    for (a, b), radius in zip(ends, radii):
+    for (a, b), radius in zip(skeleton.positions[skeleton.bones], radii):
         along = np.clip((points - a) @ (b - a) / max((b - a) @ (b - a), 1e-12), 0.0, 1.0)
         inside |= np.linalg.norm(points - a - along[:, None] * (b - a), axis=1) < radius
     return mesh.volume() / (inside.sum() * step**3)
+
+
+_GRID_POINTS = 4_000_000  # about 100 MB of grid, 0.4 GB at the peak of a bone's distances
 
 
 def _own_frame(skeleton: Skeleton, up: np.ndarray) -> tuple[Skeleton, Pose]:

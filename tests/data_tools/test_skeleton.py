@@ -224,6 +224,20 @@ def test_a_hull_from_loose_masks_is_told_from_a_tight_one(seen):
     assert 1.0 < tight_ratio < 1.25 and loose_ratio > 2 * LOOSE_HULL  # measured 1.11, 4.91
 
 
+def test_the_hull_to_body_ratio_holds_on_a_coarser_grid(seen, monkeypatch):
+    """A fine hull of a large subject counts the body on a grid of at most ``_GRID_POINTS``:
+    the ratio at 10 000 points (a 4.1 cm step here, against 1.6 cm) is the same within 5 %
+    (measured 1.103 and 1.102)."""
+    from data_tools.skeleton import arm_check
+
+    truth, cameras, masks = seen
+    _, radii = human_template()
+    hull = visual_hull(cameras, masks, HullOptions()).mesh
+    fine = hull_to_body(hull, truth, radii)
+    monkeypatch.setattr(arm_check, "_GRID_POINTS", 10_000)
+    assert hull_to_body(hull, truth, radii) == pytest.approx(fine, rel=0.05)
+
+
 def test_three_views_loose_hull_the_rims_still_hold_the_body(seen):
     """Three cameras: the visual hull is fatter than the body (its corners are where no
     camera sees an edge), the rays through the silhouettes' outlines still touch the body."""
