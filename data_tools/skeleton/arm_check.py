@@ -24,10 +24,11 @@ from tracking.skeleton import Skeleton
 
 # A hull this many times the body's volume holds room for an arm where there is none: the
 # hull and the outlines no longer tell the right arm from a wrong one. Measured (the body's
-# capsules at the template's radii): 1.06-1.27 on the CMU windows and the humanoid (12 and 8
-# cameras), 2.26 on the Pose2Sim demo's 3 views and 2.35 on the uu recording's (its chair
-# inside the masks), where a 1-2 % fall of the residual took wrong arms.
-LOOSE_HULL = 1.6
+# capsules at the template's radii): 1.08-1.20 on the CMU windows with a person detected
+# upright, 1.13 on the humanoid (12 and 8 cameras), 1.51 on 002_06's crouch (limbs folded
+# against the body); 2.26 on the Pose2Sim demo's 3 views and 2.35 on the uu recording's (its
+# chair inside the masks), where a 1-2 % fall of the residual took wrong arms. Between them.
+LOOSE_HULL = 1.8
 
 
 def refit_arms(
