@@ -262,6 +262,8 @@ def _typed(values: np.ndarray, prop: list[str]) -> np.ndarray:
             and np.all((values >= info.min) & (values <= info.max))
         ):
             raise ValueError(f"property {prop[1]!r} holds values that are not {prop[0]}")
+    elif np.any(np.abs(values[np.isfinite(values)]) > np.finfo(dtype).max):
+        raise ValueError(f"property {prop[1]!r} holds values beyond the range of {prop[0]}")
     return values.astype(dtype)
 
 

@@ -520,6 +520,10 @@ PLY_HEADER = "ply\nformat ascii 1.0\nelement vertex 1\n" + "".join(
             PLY_HEADER + "property int n_views\nend_header\n0 0 0 nan\n",
             "'n_views' holds values that are not int",
         ),
+        (
+            PLY_HEADER + "property float zncc\nend_header\n0 0 0 1e39\n",
+            "'zncc' holds values beyond the range of float",
+        ),
     ],
 )
 def test_ply_found_by_the_properties(text, message):
