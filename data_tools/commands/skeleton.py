@@ -47,7 +47,23 @@ def run(args) -> int:
     moved = max(record["moved_by_body_fit_m"].values())
     print(
         f"skeleton {args.capture / 'skeleton.json'}: frame {record['frame']}, {args.method} on "
-        f"{len(record['cameras'])} cameras, joints moved up to {100 * moved:.1f} cm by the "
-        f"fit to the silhouettes; picture {args.capture / 'skeleton.png'}"
+        f"{len(record['cameras'])} cameras{_found(record)}, joints moved up to "
+        f"{100 * moved:.1f} cm by the fit to the silhouettes; picture "
+        f"{args.capture / 'skeleton.png'}"
     )
     return 0
+
+
+def _found(record: dict) -> str:
+    """What the keypoints method did besides triangulating: views read turned, the arms."""
+    from data_tools.skeleton.arm_check import LOOSE_HULL
+
+    if record["method"] != "keypoints":
+        return ""
+    turned = record["views_found_turned"]
+    said = f" ({len(turned)} read turned)" if turned else ""
+    if record["arms_started_again"]:
+        return f"{said}, arms started again on the hull ({', '.join(record['arms_started_again'])})"
+    if record["hull_to_body"] >= LOOSE_HULL:
+        return f"{said}, arms not checked (the hull is {record['hull_to_body']:.1f} times the body)"
+    return said
