@@ -118,16 +118,14 @@ class PoseDetector(_MediaPipePose):
         from behind, is often found turned (on a CMU crouch: nobody in 12 views upright, a
         person in 5 of them turned)."""
         uv, confidence = self.detect(image)
+        if confidence.any():
+            return uv, confidence, 0
         kept = 0
-        for turns in (1, 2, 3) if not confidence.any() else ():
+        for turns in (1, 2, 3):
             turned_uv, turned_confidence = self.detect(np.ascontiguousarray(np.rot90(image, turns)))
             if turned_confidence.sum() > confidence.sum():
-                uv, confidence, kept = (
-                    unturned(turned_uv, turns, image.shape[:2]),
-                    turned_confidence,
-                    turns,
-                )
-        return uv, confidence, kept
+                uv, confidence, kept = turned_uv, turned_confidence, turns
+        return (uv if kept == 0 else unturned(uv, kept, image.shape[:2])), confidence, kept
 
 
 def unturned(uv: np.ndarray, turns: int, shape: tuple[int, int]) -> np.ndarray:

@@ -7,16 +7,17 @@ has room for an arm where there is none (:func:`hull_to_body`, :data:`LOOSE_HULL
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from data_tools.skeleton.search import (
     SEARCH_COARSENING,
     FitCosts,
     arm_restarts,
     body_tracker,
+    coarse_observation,
 )
-from data_tools.skeleton.starts import PosedBody, aligning
+from data_tools.skeleton.starts import PosedBody, aligning, facing_turn
 from recon.mesh import Mesh
+from tracking.capsules import segment_distance
 from tracking.model import mesh_resolution
 from tracking.observation import Observation
 from tracking.pose import Pose
@@ -49,8 +50,7 @@ def refit_arms(
     (on a CMU window it moved every joint by 5 cm). The caller leaves a loose hull out
     (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
     edge = mesh_resolution(mesh.vertices, mesh.faces)
-    every = SEARCH_COARSENING**2
-    observation = Observation(mesh.vertices[::every], mesh.normals[::every])
+    observation = coarse_observation(mesh)
     template, start = _own_frame(skeleton, up)
     tracker = body_tracker(template, radii, SEARCH_COARSENING * edge)
     fits = {"detected": tracker.fit_from(observation, start)}
@@ -86,8 +86,7 @@ def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:
     points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     inside = np.zeros(len(points), dtype=bool)
     for (a, b), radius in zip(skeleton.positions[skeleton.bones], radii):
-        along = np.clip((points - a) @ (b - a) / max((b - a) @ (b - a), 1e-12), 0.0, 1.0)
-        inside |= np.linalg.norm(points - a - along[:, None] * (b - a), axis=1) < radius
+        inside |= segment_distance(points, a, b) < radius
     return mesh.volume() / (inside.sum() * step**3)
 
 
@@ -97,12 +96,8 @@ _GRID_POINTS = 4_000_000  # about 100 MB of grid, 0.4 GB at the peak of a bone's
 def _own_frame(skeleton: Skeleton, up: np.ndarray) -> tuple[Skeleton, Pose]:
     """A human skeleton as a template in the frame of :data:`LIMB_STARTS` (up +Z, its left
     hip on +X of its right), and the pose that puts it back where it is."""
-    to_template = aligning(up).T
-    across = to_template @ (
-        skeleton.positions[skeleton.index("l_hip")] - skeleton.positions[skeleton.index("r_hip")]
-    )
-    turn = Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
-    to_template = turn @ to_template
+    upright = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ aligning(up))
+    to_template = facing_turn(upright) @ aligning(up).T
     template = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ to_template.T)
     rotations = np.tile(to_template.T, (skeleton.n_joints, 1, 1))
     return template, Pose(skeleton.positions[0].copy(), rotations)

@@ -28,6 +28,7 @@ from data_tools.skeleton.search import (
     FitCosts,
     arm_restarts,
     body_tracker,
+    coarse_observation,
 )
 from data_tools.skeleton.starts import (
     BODY_STARTS,
@@ -150,8 +151,7 @@ def fit_template(
     human = set(LIMB_JOINTS) <= set(template.names)
     template = facing_front(template) if human else template
     edge = mesh_resolution(mesh.vertices, mesh.faces)
-    every = SEARCH_COARSENING**2
-    observation = Observation(mesh.vertices[::every], mesh.normals[::every])
+    observation = coarse_observation(mesh)
     bodies = {
         name: PosedBody.posed(template, radii, shape, mesh, up)
         for name, shape in (BODY_STARTS if human else {"standing": {}}).items()

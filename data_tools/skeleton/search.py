@@ -1,10 +1,12 @@
 """What the skeleton fits share (:mod:`data_tools.skeleton.hull_fit`,
 :mod:`data_tools.skeleton.arm_check`): the capsule body a template is tracked with, how two
-fits are compared (the residual, then the rim cost) and the one-arm restarts."""
+fits are compared (the residual, then the rim cost) on which points, and the one-arm
+restarts."""
 
 from __future__ import annotations
 
 from data_tools.skeleton.starts import LIMB_STARTS, mirrored, with_limbs
+from recon.mesh import Mesh
 from tracking.body_fit import fit_body_to_rims, rim_cost
 from tracking.human import capsule_surface
 from tracking.model import build_model
@@ -19,6 +21,13 @@ SEARCH_COARSENING = 2  # the starts are compared at twice the edge (a quarter of
 # and a wrong arm differ by under 0.5 % (002_05: 0.3 %), a body turned the wrong way by 3 %
 # and more, with a rim fit that explains the outlines about as well (005_12).
 RIM_TIE = 1.01
+
+
+def coarse_observation(mesh: Mesh) -> Observation:
+    """The hull's points and normals the starts are compared on: every
+    ``SEARCH_COARSENING ** 2``-th vertex."""
+    every = SEARCH_COARSENING**2
+    return Observation(mesh.vertices[::every], mesh.normals[::every])
 
 
 def body_tracker(template: Skeleton, radii, edge: float) -> Tracker:

@@ -120,10 +120,17 @@ def facing_front(template: Skeleton) -> Skeleton:
     """A human template turned about +Z so that its left hip lies on +X of its right one: the
     frame (facing -Y) :data:`LIMB_STARTS` are written in (a skeleton.json of a recorded frame
     faces wherever its subject did)."""
-    names, at = list(template.names), template.positions
-    across = at[names.index("l_hip")] - at[names.index("r_hip")]
-    turn = Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
-    return Skeleton(template.names, template.parents, at @ turn.T)
+    turn = facing_turn(template)
+    return Skeleton(template.names, template.parents, template.positions @ turn.T)
+
+
+def facing_turn(skeleton: Skeleton) -> np.ndarray:
+    """``(3, 3)``: the rotation about +Z that puts a human skeleton's left hip on +X of its
+    right one."""
+    across = (
+        skeleton.positions[skeleton.index("l_hip")] - skeleton.positions[skeleton.index("r_hip")]
+    )
+    return Rotation.from_rotvec([0.0, 0.0, -np.arctan2(across[1], across[0])]).as_matrix()
 
 
 @dataclass(frozen=True, eq=False)

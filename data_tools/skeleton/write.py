@@ -70,8 +70,10 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
     if options.method == "keypoints":
         body = start_radii * _stature(skeleton) / _stature(start)
-        skeleton, radii, checked = _arms_checked(skeleton, radii, body, mesh, views, rays, options)
-        record |= checked
+        skeleton, radii, arms = _arms_checked(
+            skeleton, radii, body, mesh, edge, views, rays, options
+        )
+        record |= arms
     record |= {
         "method": options.method,
         "frame": views.frame,
@@ -89,7 +91,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     return record
 
 
-def _arms_checked(skeleton, radii, body_radii, mesh, views, rays, options):
+def _arms_checked(skeleton, radii, body_radii, mesh, edge, views, rays, options):
     """The detector's skeleton (after the body fit) with its arms started again on the hull
     (:func:`refit_arms`) and fitted to the rims again where one moved, unless the hull is loose
     (more than :data:`LOOSE_HULL` times the body's volume, its capsules at ``body_radii``: the
@@ -101,7 +103,6 @@ def _arms_checked(skeleton, radii, body_radii, mesh, views, rays, options):
     up = up_direction(mesh, views.cameras, options.hull.up)
     refit, record["arms_started_again"] = refit_arms(skeleton, radii, mesh, up, rays)
     if record["arms_started_again"]:
-        edge = mesh_resolution(mesh.vertices, mesh.faces)
         skeleton, radii = fit_body_to_rims(refit, radii, *rays, edge, options.body)
     return skeleton, radii, record
 
