@@ -1,8 +1,9 @@
-"""The keypoints method's arms checked on the frame's visual hull: a hand the detector lost,
-or an elbow that the confident views agree on wrongly, is a whole arm off while the rest of the
-skeleton is right; each arm is started again on the hull from the hull fit's arm starts and
-kept where the fit is better (:mod:`data_tools.skeleton.search`). Not on a loose hull, which
-has room for an arm where there is none (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
+"""A fitted skeleton's arms checked on the frame's visual hull: a hand the detector lost, an
+elbow that the confident views agree on wrongly, or an arm the hull fit left in a phantom
+corner, is a whole arm off while the rest of the skeleton is right; each arm is started again
+on the hull from the hull fit's arm starts and kept where its body explains the rims better
+(:mod:`data_tools.skeleton.search`). Not on a loose hull, which has room for an arm where
+there is none (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
 
 from __future__ import annotations
 
@@ -14,13 +15,13 @@ from data_tools.skeleton.search import (
     arm_restarts,
     body_tracker,
     coarse_observation,
+    own_frame,
 )
-from data_tools.skeleton.starts import PosedBody, aligning, facing_turn
+from data_tools.skeleton.starts import PosedBody, torso_frame
 from recon.mesh import Mesh
 from tracking.capsules import segment_distance
 from tracking.model import mesh_resolution
 from tracking.observation import Observation
-from tracking.pose import Pose
 from tracking.skeleton import Skeleton
 
 # A hull this many times the body's volume holds room for an arm where there is none: the
@@ -39,19 +40,21 @@ def refit_arms(
     up: np.ndarray,
     rims: tuple[np.ndarray, np.ndarray],
 ) -> tuple[Skeleton, list[str]]:
-    """A human ``skeleton`` (metres; a detector's, triangulated) with each arm started again
-    on ``mesh`` (the frame's hull) from the arm starts (:data:`LIMB_STARTS`), its own bone
-    lengths kept: the skeleton is fitted to the hull by the tracker, then each arm is moved
-    to another start's fit where that fit's residual is clearly smaller or, as small, its
-    body explains the ``rims`` better (as :func:`fit_template` compares them). A hand the
-    detector lost, or an elbow two wrong views agreed on, is found on the hull. Returns the
+    """A human ``skeleton`` (metres, fitted to the rims with ``radii (B,)``) with each arm
+    started again on ``mesh`` (the frame's hull) from the arm starts (:data:`LIMB_STARTS`,
+    turned with its torso: :func:`torso_frame`), its own bone lengths kept: the skeleton is
+    fitted to the hull by the tracker, then each arm is moved to another start's fit where
+    that fit's body explains the ``rims`` better and its residual is within
+    :data:`ARM_TIE` of the kept one's. A hand the detector lost, or an elbow two wrong views
+    agreed on, is found on the hull. Returns the
     skeleton with the elbows and hands of the moved arms replaced, and the starts taken. The
     arms are set in the detected pose, not in its fit: a wrong elbow pulls the whole fit off
     (on a CMU window it moved every joint by 5 cm). The caller leaves a loose hull out
     (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     observation = coarse_observation(mesh)
-    template, start = _own_frame(skeleton, up)
+    template, start = own_frame(skeleton, up)
+    torso = torso_frame(template)
     tracker = body_tracker(template, radii, SEARCH_COARSENING * edge)
     fits = {"detected": tracker.fit_from(observation, start)}
     body = PosedBody(template, radii, start.rotations)
@@ -59,7 +62,14 @@ def refit_arms(
     key, moved = "detected", []
     for side in "lr":
         kept = arm_restarts(
-            tracker, observation, fits, key, side, costs.better, {"detected": start}
+            tracker,
+            observation,
+            fits,
+            key,
+            side,
+            costs.explains_rims_better,
+            {"detected": start},
+            torso,
         )
         moved += [] if kept == key else [f"{side}_elbow", f"{side}_hand"]
         key = kept
@@ -91,13 +101,3 @@ def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:
 
 
 _GRID_POINTS = 4_000_000  # about 100 MB of grid, 0.4 GB at the peak of a bone's distances
-
-
-def _own_frame(skeleton: Skeleton, up: np.ndarray) -> tuple[Skeleton, Pose]:
-    """A human skeleton as a template in the frame of :data:`LIMB_STARTS` (up +Z, its left
-    hip on +X of its right), and the pose that puts it back where it is."""
-    upright = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ aligning(up))
-    to_template = facing_turn(upright) @ aligning(up).T
-    template = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ to_template.T)
-    rotations = np.tile(to_template.T, (skeleton.n_joints, 1, 1))
-    return template, Pose(skeleton.positions[0].copy(), rotations)

@@ -5,7 +5,9 @@ restarts."""
 
 from __future__ import annotations
 
-from data_tools.skeleton.starts import LIMB_STARTS, mirrored, with_limbs
+import numpy as np
+
+from data_tools.skeleton.starts import LIMB_STARTS, aligning, facing_turn, mirrored, with_limbs
 from recon.mesh import Mesh
 from tracking.body_fit import fit_body_to_rims, rim_cost
 from tracking.human import capsule_surface
@@ -21,6 +23,11 @@ SEARCH_COARSENING = 2  # the starts are compared at twice the edge (a quarter of
 # and a wrong arm differ by under 0.5 % (002_05: 0.3 %), a body turned the wrong way by 3 %
 # and more, with a rim fit that explains the outlines about as well (005_12).
 RIM_TIE = 1.01
+# A skeleton with the subject's own proportions (the arm check) tells its arms apart by the
+# rims among fits within this factor of each other's residual: a phantom corner of the hull
+# holds a wrong arm as well as the hull holds the right one, or better (on a CMU crouch seen
+# at 320x240: 26.4 mm for a hand 70 cm off, 31.0 mm for one 3 cm off; rim costs 0.035, 0.021).
+ARM_TIE = 1.25
 
 
 def coarse_observation(mesh: Mesh) -> Observation:
@@ -46,14 +53,18 @@ def arm_restarts(
     side: str,
     better,
     poses: dict[str, Pose] | None = None,
+    torso: np.ndarray | None = None,
 ) -> str:
     """The arm on ``side`` of fit ``key`` started again from each arm start, set in that fit's
-    pose (or in ``poses[key]``, given); the fits go into ``fits``. Returns the key of the fit
-    kept, judged by ``better(tried, kept)``."""
+    pose (or in ``poses[key]``, given; its torso turned by ``torso`` ``(3, 3)`` from the
+    template's upright one where the pose does not turn it); the fits go into ``fits``.
+    Returns the key of the fit kept, judged by ``better(tried, kept)``."""
     poses = poses or {}
+    torso = np.eye(3) if torso is None else torso
     for name, limbs in LIMB_STARTS.items():
         if name.startswith("arms"):
-            one = {f"{side}_arm": mirrored(limbs["l_arm"], side), "one side": True}
+            directions = [torso @ d for d in mirrored(limbs["l_arm"], side)]
+            one = {f"{side}_arm": directions, "one side": True}
             start = with_limbs(tracker.space, poses.get(key, fits[key][0].pose), one)
             tried = f"{key}, {side} {name.removeprefix('arms ')}"
             fits[tried] = tracker.fit_from(observation, start)
@@ -84,3 +95,18 @@ class FitCosts:
         """Fit ``a``'s residual is clearly the smaller, or as small and its cost is."""
         ra, rb = self.fits[a][1], self.fits[b][1]
         return ra * RIM_TIE < rb or (ra <= RIM_TIE * rb and self(a) < self(b))
+
+    def explains_rims_better(self, a: str, b: str) -> bool:
+        """Fit ``a``'s body explains the rims better, its residual within ``ARM_TIE`` of
+        ``b``'s."""
+        return self.fits[a][1] <= ARM_TIE * self.fits[b][1] and self(a) < self(b)
+
+
+def own_frame(skeleton: Skeleton, up: np.ndarray) -> tuple[Skeleton, Pose]:
+    """A human skeleton as a template in the frame of :data:`LIMB_STARTS` (up +Z, its left
+    hip on +X of its right), and the pose that puts it back where it is."""
+    upright = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ aligning(up))
+    to_template = facing_turn(upright) @ aligning(up).T
+    template = Skeleton(skeleton.names, skeleton.parents, skeleton.positions @ to_template.T)
+    rotations = np.tile(to_template.T, (skeleton.n_joints, 1, 1))
+    return template, Pose(skeleton.positions[0].copy(), rotations)

@@ -20,6 +20,7 @@ BODY_STARTS = {
     "standing": {},
     "seated": {"l_leg": ((0.0, -1.0, 0.0), (0.0, 0.0, -1.0))},
     "crouched": {"pitch": 60.0, "l_leg": ((0.0, -0.95, -0.3), (0.0, 0.35, -0.94))},
+    "squatting": {"pitch": 80.0, "l_leg": ((0.0, -0.95, -0.3), (0.0, 0.5, -0.87))},
 }
 
 
@@ -31,6 +32,7 @@ LIMB_STARTS = {
     "arms out": {"l_arm": ((1.0, 0.0, 0.0), (1.0, 0.0, 0.0))},
     "arms forward": {"l_arm": ((0.2, -0.5, -0.84), (-0.2, -0.8, 0.56))},
     "arms folded": {"l_arm": ((0.3, -0.3, -0.9), (-0.85, -0.5, 0.15))},
+    "arms bent": {"l_arm": ((0.1, 0.0, -1.0), (0.0, -1.0, -0.1))},
     "arms raised": {"l_arm": ((0.3, 0.0, 0.95), (0.1, 0.0, 1.0))},
     "arms to the face": {"l_arm": ((0.15, -0.93, 0.33), (-0.6, 0.0, 0.8))},
     "legs stride left": {
@@ -114,6 +116,19 @@ def _subtree(skeleton: Skeleton, joint: int) -> np.ndarray:
         return k == joint
 
     return np.array([below(k) for k in range(skeleton.n_joints)])
+
+
+def torso_frame(skeleton: Skeleton) -> np.ndarray:
+    """``(3, 3)``: the rotation taking the template's upright torso (up +Z along the chest to
+    the neck, the shoulders' line along +X) to a human skeleton's: how far its upper body is
+    bent (limb starts are written for the template's)."""
+    at = dict(zip(skeleton.names, skeleton.positions))
+    up = at["neck"] - at["chest"]
+    up /= np.linalg.norm(up)
+    across = at["l_shoulder"] - at["r_shoulder"]
+    across -= (across @ up) * up
+    across /= np.linalg.norm(across)
+    return np.column_stack([across, np.cross(up, across), up])
 
 
 def facing_front(template: Skeleton) -> Skeleton:
