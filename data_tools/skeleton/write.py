@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,7 @@ from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.overlay import overlay_mosaic
+from data_tools.skeleton.refine import refined
 from data_tools.skeleton.rims import rim_rays
 from recon.mesh import Mesh
 from tracking.body_fit import BodyFitOptions, fit_body_to_rims
@@ -66,14 +67,10 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
-    start, start_radii, record = _start(views, mesh, rays, options)
-    skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
-    if options.method == "keypoints":
-        body = start_radii * _stature(skeleton) / _stature(start)
-        skeleton, radii, arms = _arms_checked(
-            skeleton, radii, body, mesh, edge, views, rays, options
-        )
-        record |= arms
+    fitted = _fitted(views, mesh, rays, options)
+    if options.method == "keypoints" and fitted[3]["refined"] is not None:
+        fitted = _against_the_hull_method(fitted, views, mesh, rays, options)
+    start, skeleton, radii, record = fitted
     record |= {
         "method": options.method,
         "frame": views.frame,
@@ -81,7 +78,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         "excluded": list(options.exclude),
         "hull_edge_m": edge,
         "radii_m": [round(float(r), 4) for r in radii],
-        "moved_by_body_fit_m": _moves(start, skeleton),
+        "moved_from_start_m": _moves(start, skeleton),
     }
     everything = frame_views(capture, views.frame)
     picture = overlay_mosaic(skeleton, everything.cameras, everything.images)
@@ -91,20 +88,61 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     return record
 
 
-def _arms_checked(skeleton, radii, body_radii, mesh, edge, views, rays, options):
-    """The detector's skeleton (after the body fit) with its arms started again on the hull
-    (:func:`refit_arms`) and fitted to the rims again where one moved, unless the hull is loose
-    (more than :data:`LOOSE_HULL` times the body's volume, its capsules at ``body_radii``: the
-    template's, at the skeleton's stature); its joints, radii and what was done."""
+def _fitted(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions):
+    """The method's start, its skeleton fitted to the rims and checked on the hull, the
+    skeleton's radii and what was measured."""
+    edge = mesh_resolution(mesh.vertices, mesh.faces)
+    start, start_radii, record = _start(views, mesh, rays, options)
+    skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
+    body = start_radii * _stature(skeleton) / _stature(start)
+    skeleton, radii, checked = _checked_on_hull(
+        skeleton, radii, body, mesh, edge, views, rays, options
+    )
+    return start, skeleton, radii, record | checked
+
+
+# The hull method's skeleton replaces the detector's where its residual on a tight hull is
+# smaller by more than this factor. Measured (12 cameras, either template): at most 3 %
+# smaller on five CMU windows and the humanoid; on 002_06's crouch, where the detector read 5
+# of 12 views and those only turned, 20.3 mm (0.6 cm from the true joints) against 31.3 mm
+# (the detector's, 31 cm).
+WHOLE_BODY_TIE = 1.1
+
+
+def _against_the_hull_method(fitted: tuple, views, mesh, rays, options: SkeletonOptions):
+    """The keypoints method's ``fitted`` (start, skeleton, radii, record), or the hull
+    method's where it explains the tight hull clearly better (:data:`WHOLE_BODY_TIE`)."""
+    other = _fitted(views, mesh, rays, replace(options, method="hull"))
+    ours, theirs = (f[3]["refined"] and f[3]["refined"]["rms_m"][-1] for f in (fitted, other))
+    theirs = float("inf") if theirs is None else theirs
+    taken = theirs * WHOLE_BODY_TIE < ours
+    compared = {"taken": taken, "rms_m": theirs, "keypoints_rms_m": ours}
+    if not taken:
+        return *fitted[:3], fitted[3] | {"hull_method": compared}
+    return *other[:3], other[3] | {"keypoints": fitted[3], "hull_method": compared}
+
+
+def _checked_on_hull(skeleton, radii, body_radii, mesh, edge, views, rays, options):
+    """The skeleton fitted to the rims, its pose and proportions then found again on the
+    hull in turn (:func:`refined`), and a human one's arms started again on the hull
+    (:func:`refit_arms`; where one moved, fitted to the rims and refined again); none of it
+    on a loose hull (more than :data:`LOOSE_HULL` times the body's volume, its capsules at
+    ``body_radii``: the template's, at the skeleton's stature), which has room for limbs where
+    there are none (``edge``: the hull's, metres). Returns its joints, radii and what was
+    done."""
     ratio = hull_to_body(mesh, skeleton, body_radii)
     record = {"hull_to_body": round(ratio, 3), "arms_started_again": []}
     if ratio >= LOOSE_HULL:
-        return skeleton, radii, record
+        return skeleton, radii, record | {"refined": None}
     up = up_direction(mesh, views.cameras, options.hull.up)
-    refit, record["arms_started_again"] = refit_arms(skeleton, radii, mesh, up, rays)
+    result = refined(skeleton, radii, mesh, up, rays, edge, options.body)
+    if not _is_human(skeleton):
+        return result.skeleton, result.radii, record | {"refined": result.record()}
+    arms, record["arms_started_again"] = refit_arms(result.skeleton, result.radii, mesh, up, rays)
     if record["arms_started_again"]:
-        skeleton, radii = fit_body_to_rims(refit, radii, *rays, edge, options.body)
-    return skeleton, radii, record
+        skeleton, radii = fit_body_to_rims(arms, result.radii, *rays, edge, options.body)
+        result = refined(skeleton, radii, mesh, up, rays, edge, options.body)
+    return result.skeleton, result.radii, record | {"refined": result.record()}
 
 
 def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:

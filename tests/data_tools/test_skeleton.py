@@ -22,8 +22,15 @@ from data_tools.detect.mediapipe_models import (
 from data_tools.errors import CaptureError
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.hull_fit import fit_template
+from data_tools.skeleton.refine import ROUNDS, refined
 from data_tools.skeleton.rims import rim_rays
-from data_tools.skeleton.starts import limb_positions, torso_twist, untwisted, with_limbs
+from data_tools.skeleton.starts import (
+    limb_positions,
+    torso_frame,
+    torso_twist,
+    untwisted,
+    with_limbs,
+)
 from data_tools.synth.body import Pose as BodyPose
 from data_tools.synth.humanoid import make_humanoid
 from data_tools.synth.render import BodyRenderer, Lighting
@@ -209,6 +216,57 @@ def test_an_arm_the_detector_got_wrong_is_found_again_on_the_hull(seen):
     fitted, _ = fit_body_to_rims(refit, radii, *rays, EDGE)  # as `mvcap skeleton` goes on
     error = np.linalg.norm(fitted.positions - truth.positions, axis=1)
     assert error[left].max() < 0.03, error[left].round(3)  # measured 0.5 cm, 0.2 cm
+
+
+def template_like(truth: Skeleton) -> Skeleton:
+    """``truth`` as a template of other proportions fitted to its hull leaves it: the legs a
+    sixth shorter, the upper torso a sixth longer and the head folded back into it."""
+    at = {name: i for i, name in enumerate(truth.names)}
+    joints = truth.positions.copy()
+    chest, neck, head = (joints[at[n]] for n in ("chest", "neck", "head"))
+    joints[at["neck"]] = chest + 1.17 * (neck - chest)
+    joints[at["head"]] = joints[at["neck"]] - 0.8 * np.linalg.norm(head - neck) * (
+        (neck - chest) / np.linalg.norm(neck - chest)
+    )
+    for side in "lr":
+        hip, knee, ankle = (at[f"{side}_{j}"] for j in ("hip", "knee", "ankle"))
+        joints[knee] = joints[hip] + 0.83 * (truth.positions[knee] - truth.positions[hip])
+        joints[ankle] = joints[knee] + 0.83 * (truth.positions[ankle] - truth.positions[knee])
+    return Skeleton(truth.names, truth.parents, joints)
+
+
+def test_pose_and_proportions_found_in_turn_unfold_the_head(seen):
+    """A template's proportions hold a hull fit off (docs/skeleton.md: the head folded into a
+    torso too long for the subject, which the rims accept); tracked onto the hull and fitted
+    to the rims in turn, the skeleton takes the subject's, the head set in line first."""
+    truth, cameras, masks = seen
+    _, radii = human_template()
+    hull = visual_hull(cameras, masks, HullOptions()).mesh
+    hull = hull if hull.normals is not None else hull.with_vertex_normals()
+    rays = rim_rays(cameras, masks, truth.positions.mean(axis=0), EDGE)
+    start, start_radii = fit_body_to_rims(template_like(truth), radii, *rays, EDGE)
+    before = np.linalg.norm(start.positions - truth.positions, axis=1)
+    result = refined(start, start_radii, hull, np.array([0.0, 0.0, 1.0]), rays, EDGE)
+    after = np.linalg.norm(result.skeleton.positions - truth.positions, axis=1)
+    head = truth.names.index("head")
+    assert before[head] > 0.1 and result.head_in_line[:1] == [1], (before.round(3), result)
+    # measured: 2.3 cm mean, the head 14.7 cm, before; 0.36 cm mean, 1.2 the worst, after
+    assert after.mean() < 0.3 * before.mean() and after.max() < 0.04, after.round(3)
+    assert 1 <= result.rounds <= ROUNDS and len(result.rms_m) == result.rounds
+
+
+def test_arm_starts_follow_a_bent_torso():
+    """Arm starts are written for the upright template: a torso bent forward by 80 degrees
+    turns them with it (on a crouch the arm check would else look for arms below the hips)."""
+    template, _ = human_template()
+    assert np.allclose(torso_frame(template), np.eye(3), atol=1e-9)
+    bend = Rotation.from_rotvec([np.deg2rad(80.0), 0.0, 0.0]).as_matrix()
+    chest = template.positions[template.index("chest")]
+    upper = [template.index(n) for n in ("neck", "head") + LIMB_UPPER]
+    joints = template.positions.copy()
+    joints[upper] = (joints[upper] - chest) @ bend.T + chest
+    bent = Skeleton(template.names, template.parents, joints)
+    assert np.allclose(torso_frame(bent), bend, atol=1e-9)
 
 
 def test_a_hull_from_loose_masks_is_told_from_a_tight_one(seen):

@@ -13,6 +13,7 @@ import json
 import shutil
 import subprocess
 import sys
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -24,6 +25,8 @@ from data_tools.files.images import read_image, write_image
 from data_tools.files.skeleton import read_skeleton
 from data_tools.files.track import read_track
 from data_tools.skeleton.arm_check import LOOSE_HULL
+from tracking.human import human_template
+from tracking.skeleton import Skeleton
 
 NO_POSE = pytest.mark.skipif(not mediapipe_available(), reason=f"no MediaPipe: {INSTALL}")
 HELD_OUT = "cam02"  # seen from the front, detected at frame 0; the other 7 views place every joint
@@ -99,6 +102,58 @@ def test_the_hull_method_fits_the_human_and_keeps_an_old_skeleton_without_force(
     assert record["method"] == "hull" and record["frame"] == "000000"
     assert record["up"] == [0.0, 0.0, 1.0] and len(record["cameras"]) == 8
     assert_picture(capture, 8)
+
+
+def test_the_hull_method_finds_a_deep_crouch_of_real_motion(shared_data, tmp_path):
+    """CMU 002_06 at its frame 403: squatting, the trunk bent 78 degrees over the thighs, the
+    left arm hanging along it with the elbow bent, the shoulders rolled 30 degrees. The
+    template's legs are short for subject 2 and its torso long: only the squatting start, the
+    bent-arm start and the pose and proportions fitted in turn (the head unfolded) find it
+    (docs/skeleton.md: 11.2 cm before them)."""
+    clip = shared_data / "cmu-mocap" / "002_06.bvh"
+    root = tmp_path / "crouch"
+    argv = ["synth", "bvh", str(clip), str(root), "--start", "403", "--stop", "404"]
+    assert main([*argv, "--cameras", "8", "--resolution", "640x480", "--quiet"]) == 0
+    truth = read_track(root / "ground_truth" / "joints.json").positions_of("000403")
+    (root / "skeleton.json").unlink()
+    assert main(["skeleton", str(root), "--method", "hull"]) == 0
+    error = np.linalg.norm(read_skeleton(root / "skeleton.json").positions - truth, axis=1)
+    assert error.mean() < 0.03 and error.max() < 0.08, error.round(3)  # measured 0.4, 3.1 cm
+
+
+def test_a_detector_skeleton_the_hull_refutes_gives_way_to_the_hull_method(
+    capture, monkeypatch, capsys
+):
+    """Where the detector reads a body wrongly (as on a crouch it only finds turned, 31 cm
+    off), a tight hull tells: the hull method's skeleton is taken, and the line says so. The
+    detector is stood in for by one that returns the body turned 90 degrees about its up."""
+    from data_tools.skeleton import keypoints
+
+    truth = read_track(capture / "ground_truth" / "joints.json").positions_of("000000")
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    turned = (truth - truth[0]) @ turn.T + truth[0]
+    template, _ = human_template()
+
+    def detector(images):
+        n = len(images)
+        return keypoints.Detections(np.zeros((n, 33, 2)), np.ones((n, 33)), np.zeros(n, int))
+
+    def triangulated(cameras, detections, **_):
+        n = len(cameras)
+        result = SimpleNamespace(
+            inliers=np.ones((n, 33), bool), errors=np.zeros((n, 33)), swapped=[False] * n
+        )
+        return Skeleton(template.names, template.parents, turned), result
+
+    monkeypatch.setattr(keypoints, "detect_views", detector)
+    monkeypatch.setattr(keypoints, "keypoint_skeleton", triangulated)
+    assert main(["skeleton", str(capture)]) == 0
+    assert "the hull method's skeleton taken" in capsys.readouterr().out
+    record = json.loads((capture / "skeleton_fit.json").read_text())
+    compared = record["hull_method"]
+    assert compared["taken"] and compared["rms_m"] * 1.1 < compared["keypoints_rms_m"], compared
+    error, edge = joint_errors(capture, mirror=True)
+    assert error.mean() < edge, (error.round(3), edge)
 
 
 @NO_POSE
