@@ -67,9 +67,9 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
-    fitted = _fitted(views, mesh, rays, options)
+    fitted = _fitted(views, mesh, edge, rays, options)
     if options.method == "keypoints" and fitted[3]["refined"] is not None:
-        fitted = _against_the_hull_method(fitted, views, mesh, rays, options)
+        fitted = _against_the_hull_method(fitted, views, mesh, edge, rays, options)
     start, skeleton, radii, record = fitted
     record |= {
         "method": options.method,
@@ -88,10 +88,9 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     return record
 
 
-def _fitted(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions):
-    """The method's start, its skeleton fitted to the rims and checked on the hull, the
-    skeleton's radii and what was measured."""
-    edge = mesh_resolution(mesh.vertices, mesh.faces)
+def _fitted(views: FrameViews, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOptions):
+    """The method's start, its skeleton fitted to the rims and checked on the hull (of edge
+    ``edge`` metres), the skeleton's radii and what was measured."""
     start, start_radii, record = _start(views, mesh, rays, options)
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
     body = start_radii * _stature(skeleton) / _stature(start)
@@ -109,17 +108,22 @@ def _fitted(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions
 WHOLE_BODY_TIE = 1.1
 
 
-def _against_the_hull_method(fitted: tuple, views, mesh, rays, options: SkeletonOptions):
+def _against_the_hull_method(fitted: tuple, views, mesh, edge, rays, options: SkeletonOptions):
     """The keypoints method's ``fitted`` (start, skeleton, radii, record), or the hull
     method's where it explains the tight hull clearly better (:data:`WHOLE_BODY_TIE`)."""
-    other = _fitted(views, mesh, rays, replace(options, method="hull"))
-    ours, theirs = (f[3]["refined"] and f[3]["refined"]["rms_m"][-1] for f in (fitted, other))
-    theirs = float("inf") if theirs is None else theirs
+    other = _fitted(views, mesh, edge, rays, replace(options, method="hull"))
+    ours, theirs = (_last_residual(f[3]) for f in (fitted, other))
     taken = theirs * WHOLE_BODY_TIE < ours
     compared = {"taken": taken, "rms_m": theirs, "keypoints_rms_m": ours}
     if not taken:
         return *fitted[:3], fitted[3] | {"hull_method": compared}
     return *other[:3], other[3] | {"keypoints": fitted[3], "hull_method": compared}
+
+
+def _last_residual(record: dict) -> float:
+    """The hull residual (metres) of a fit's last round on the hull; a fit not refined there
+    (its hull loose) explains it no better than any."""
+    return record["refined"]["rms_m"][-1] if record["refined"] else float("inf")
 
 
 def _checked_on_hull(skeleton, radii, body_radii, mesh, edge, views, rays, options):
