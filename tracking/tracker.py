@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from tracking.errors import TrackingError
+from tracking.keypoints import KeypointFrame, KeypointViews, Markers
 from tracking.model import SkinBoneModel
 from tracking.neighbours import KnnIndex, NeighbourIndex
 from tracking.observation import Observation, fitted_normals
@@ -21,6 +22,7 @@ from tracking.solver import ConvergenceCriteria, FitResult, LMOptions, fit
 from tracking.template import TemplateOptions
 from tracking.terms.base import Term
 from tracking.terms.data import METRICS, DataTerm, DataWeights
+from tracking.terms.keypoints import Balance, KeypointOptions, KeypointTerm
 from tracking.timing import Timings
 from tracking.weights.contact import ContactOptions, ContactWeights
 from tracking.weights.reliability import ReliabilityOptions
@@ -72,6 +74,8 @@ class TrackOptions:
             edges (:func:`~tracking.observation.fitted_normals`: robust to reconstruction
             noise); 0 uses the mesh's own vertex normals.
         model: how the first frame's mesh becomes the model (:mod:`tracking.template`).
+        keypoints: how 2D detections enter, where the tracker is given them
+            (:mod:`tracking.terms.keypoints`).
     """
 
     method: str = "full"
@@ -85,6 +89,7 @@ class TrackOptions:
     lm: LMOptions = field(default_factory=LMOptions)
     suspect: SuspectRule = field(default_factory=SuspectRule)
     model: TemplateOptions = field(default_factory=TemplateOptions)
+    keypoints: KeypointOptions = field(default_factory=KeypointOptions)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -120,6 +125,9 @@ class TrackedFrame:
         seconds: wall time of the frame; ``timings``: its seconds per stage (normals, search,
             jacobian, solve).
         reason: why a ``"missing"`` frame had no observation; ``None`` otherwise.
+        keypoint_px: the median pixel distance of the markers' projections from the used
+            detections at the pose (``None``: the frame had no keypoints); ``mirrored``: the
+            views whose detections were read with left and right exchanged.
     """
 
     pose: Pose
@@ -134,16 +142,21 @@ class TrackedFrame:
     seconds: float
     timings: dict[str, float]
     reason: str | None = None
+    keypoint_px: float | None = None
+    mirrored: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
 class _Attempt:
-    """One fit of a frame from one start, with its RMS residual (metres) and status."""
+    """One fit of a frame from one start, with its RMS residual (metres), status, and the
+    keypoints' median residual (pixels, ``None`` without keypoints) and mirrored views."""
 
     origin: str
     result: FitResult
     rms: float
     status: str
+    keypoint_px: float | None
+    mirrored: tuple[int, ...]
 
 
 class Tracker:
@@ -153,6 +166,8 @@ class Tracker:
 
     Args:
         index: builds the nearest-neighbour index of a point set (Open3D KD-trees by default).
+        markers, views: the model's markers and the cameras of the keypoints that
+            :meth:`step` may be given (both or neither).
     """
 
     def __init__(
@@ -160,8 +175,12 @@ class Tracker:
         model: SkinBoneModel,
         options: TrackOptions | None = None,
         index: Callable[[np.ndarray], NeighbourIndex] = KnnIndex,
+        markers: Markers | None = None,
+        views: KeypointViews | None = None,
     ):
-        self.model = model
+        if (markers is None) != (views is None):
+            raise TrackingError("keypoints need both the markers and the views")
+        self.model, self.markers, self.views = model, markers, views
         self.options = options or TrackOptions()
         self.space = PoseSpace(model.skeleton)
         self.index = index
@@ -177,8 +196,11 @@ class Tracker:
         # Called after each level's fit (e.g. to advance a progress bar by its iterations).
         self.on_fit: Callable[[FitResult], None] = lambda result: None
 
-    def step(self, observation: Observation) -> TrackedFrame:
-        """Fit the next frame (the model's frame first) and remember it.
+    def step(
+        self, observation: Observation, keypoints: KeypointFrame | None = None
+    ) -> TrackedFrame:
+        """Fit the next frame (the model's frame first) and remember it, to its detected
+        ``keypoints`` too where they are given (and the tracker has markers).
 
         A frame started from the constant-velocity prediction that comes out suspect is fitted
         again from the previous pose (motion can change abruptly: paper-cg's arms stop folding
@@ -190,12 +212,13 @@ class Tracker:
             observation = self._with_fitted_normals(observation)
         with timings.measure("search"):
             observed = self.index(observation.points)
+        seen = (observation, observed, self._keypoints(keypoints))
         if not self.results:
-            tries = [self._attempt("rest", *self._reference(observation, observed, timings))]
+            tries = [self._attempt("rest", *self._reference(*seen, timings))]
         else:
             tries = []
             for origin, initial in self._starts():
-                fitted = self._fit(observation, observed, initial, timings)
+                fitted = self._fit(*seen, initial, timings)
                 tries.append(self._attempt(origin, *fitted))
                 if tries[-1].status == "ok":
                     break
@@ -212,6 +235,8 @@ class Tracker:
             start=best.origin,
             seconds=time.perf_counter() - start,
             timings=timings.as_dict(),
+            keypoint_px=best.keypoint_px,
+            mirrored=best.mirrored,
         )
         self.results.append(frame)
         return frame
@@ -222,8 +247,8 @@ class Tracker:
         from several starts (``data_tools.skeleton``)."""
         timings = Timings()
         observation = self._with_fitted_normals(observation)
-        data, result = self._fit(observation, self.index(observation.points), pose, timings)
-        return result, data.rms(result.pose)
+        terms, result = self._fit(observation, self.index(observation.points), None, pose, timings)
+        return result, terms[0].rms(result.pose)
 
     def _with_fitted_normals(self, observation: Observation) -> Observation:
         radius = self.options.normal_radius * self.model.edge
@@ -257,26 +282,46 @@ class Tracker:
         self.results.append(frame)
         return frame
 
-    def _attempt(self, origin: str, data: DataTerm, result: FitResult) -> _Attempt:
-        rms = data.rms(result.pose)
-        return _Attempt(origin, result, rms, self._status(result.converged, rms))
+    def _attempt(self, origin: str, terms: list[Term], result: FitResult) -> _Attempt:
+        rms = terms[0].rms(result.pose)
+        status = self._status(result.converged, rms)
+        if len(terms) == 1:
+            return _Attempt(origin, result, rms, status, None, ())
+        keypoints = terms[1]
+        mirrored = tuple(int(v) for v in np.flatnonzero(keypoints.mirrored))
+        return _Attempt(origin, result, rms, status, keypoints.residual_px(result.pose), mirrored)
+
+    def _keypoints(self, keypoints: KeypointFrame | None) -> KeypointFrame | None:
+        """The frame's keypoints where the tracker uses them: markers, a weight, detections."""
+        if keypoints is None or self.markers is None or self.options.keypoints.weight == 0:
+            return None
+        return keypoints if keypoints.n_seen else None
 
     def _reference(
-        self, observation: Observation, observed: NeighbourIndex, timings: Timings
-    ) -> tuple[DataTerm, FitResult]:
+        self,
+        observation: Observation,
+        observed: NeighbourIndex,
+        keypoints: KeypointFrame | None,
+        timings: Timings,
+    ) -> tuple[list[Term], FitResult]:
         """The model's own frame: the rest pose, evaluated."""
         pose = self.space.rest()
-        data, terms = self._terms(observation, observed, 1, timings)
+        terms = self._terms(observation, observed, keypoints, 1, timings)
         energy = sum(_refreshed(term, pose) for term in terms)
-        return data, FitResult(pose, energy, 0, 0, True)
+        return terms, FitResult(pose, energy, 0, 0, True)
 
     def _fit(
-        self, observation: Observation, observed: NeighbourIndex, pose: Pose, timings: Timings
-    ) -> tuple[DataTerm, FitResult]:
+        self,
+        observation: Observation,
+        observed: NeighbourIndex,
+        keypoints: KeypointFrame | None,
+        pose: Pose,
+        timings: Timings,
+    ) -> tuple[list[Term], FitResult]:
         """Each level in turn from ``pose``; the last (stride 1) gives the energy."""
         iterations = lm_steps = 0
         for stride in self.options.strides:
-            data, terms = self._terms(observation, observed, stride, timings)
+            terms = self._terms(observation, observed, keypoints, stride, timings)
             result = fit(
                 terms,
                 self.space,
@@ -289,12 +334,18 @@ class Tracker:
             self.on_fit(result)
             pose = result.pose
             iterations, lm_steps = iterations + result.iterations, lm_steps + result.lm_steps
-        return data, FitResult(pose, result.energy, iterations, lm_steps, result.converged)
+        return terms, FitResult(pose, result.energy, iterations, lm_steps, result.converged)
 
     def _terms(
-        self, observation: Observation, observed: NeighbourIndex, stride: int, timings: Timings
-    ) -> tuple[DataTerm, list[Term]]:
-        """The data term (Eq. 4) of one frame at one level, and all the terms to minimise."""
+        self,
+        observation: Observation,
+        observed: NeighbourIndex,
+        keypoints: KeypointFrame | None,
+        stride: int,
+        timings: Timings,
+    ) -> list[Term]:
+        """The terms to minimise for one frame at one level: the data term (Eq. 4) first,
+        then the keypoint term where there are keypoints."""
         data = DataTerm(
             self.model,
             self.space,
@@ -306,7 +357,18 @@ class Tracker:
             index=self.index,
             timings=timings,
         )
-        return data, [data]
+        if keypoints is None:
+            return [data]
+        balance = Balance(
+            lambda: float(data.pairs.weight.sum()),
+            self._noise(),
+            self.model.n_parts,
+            self._keypoint_noise(),
+        )
+        term = KeypointTerm(
+            self.space, self.markers, self.views, keypoints, balance, self.options.keypoints
+        )
+        return [data, term]
 
     def _starts(self) -> list[tuple[str, Pose]]:
         """Where to start the fit: the prediction, if there is one, then the previous pose,
@@ -331,13 +393,27 @@ class Tracker:
         """
         return float(np.linalg.norm(self.space.joints(a) - self.space.joints(b), axis=1).max())
 
+    def _noise(self) -> float:
+        """The surface's noise, metres: the median RMS residual of the earlier tracked frames
+        that were ``ok``, taken as at least ``suspect.floor_edges`` model edges."""
+        earlier = [r.rms for r in self.results[1:] if r.status == "ok"]
+        floor = self.options.suspect.floor_edges * self.model.edge
+        return max(float(np.median(earlier)) if earlier else 0.0, floor)
+
+    def _keypoint_noise(self) -> float:
+        """The keypoints' noise, pixels: the median residual of the ``ok`` frames so far (the
+        model's own frame included: its markers were placed from its keypoints)."""
+        earlier = [
+            r.keypoint_px
+            for r in self.results
+            if r.status == "ok" and r.keypoint_px is not None and np.isfinite(r.keypoint_px)
+        ]
+        return float(np.median(earlier)) if earlier else self.options.keypoints.floor_px
+
     def _status(self, converged: bool, rms: float) -> str:
         if not self.results:
             return "ok"
-        earlier = [r.rms for r in self.results[1:] if r.status == "ok"]
-        floor = self.options.suspect.floor_edges * self.model.edge
-        baseline = max(float(np.median(earlier)) if earlier else 0.0, floor)
-        ok = converged and rms <= self.options.suspect.jump * baseline
+        ok = converged and rms <= self.options.suspect.jump * self._noise()
         return "ok" if ok else "suspect"
 
 
