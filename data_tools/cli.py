@@ -28,6 +28,7 @@ COMMANDS = {
     "import-pose2sim": "import_pose2sim",
     "ingest": "ingest",
     "skeleton": "skeleton",
+    "keypoints": "keypoints",
     "recon": "recon",
     "track": "track",
     "run": "run",

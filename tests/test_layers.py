@@ -22,6 +22,7 @@ RANK = {
     "reconstruction": 3,
     "track": 3,
     "skeleton": 3,
+    "keypoints": 3,
     "pipeline": 4,
     "evaluation": 5,
     "report": 6,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
@@ -64,6 +64,31 @@ class Capture:
     def ground_truth(self) -> Path | None:
         path = self.root / "ground_truth"
         return path if path.is_dir() else None
+
+    def without(self, names: tuple[str, ...] | list[str]) -> Capture:
+        """The capture without the cameras ``names`` (held out of every step, to score the
+        result in them); at least two cameras must stay."""
+        unknown = [name for name in names if name not in self.camera_names]
+        if unknown:
+            raise CaptureError(
+                f"exclude {','.join(unknown)}: no such camera ({', '.join(self.camera_names)})"
+            )
+        if not names:
+            return self
+        kept = tuple(cam for cam in self.cameras if cam.name not in names)
+        if len(kept) < 2:
+            raise CaptureError(f"exclude {','.join(names)}: leaves {len(kept)} camera, need two")
+        masks = self.mask_paths
+
+        def keep(table: dict) -> dict:
+            return {name: files for name, files in table.items() if name not in names}
+
+        return replace(
+            self,
+            cameras=kept,
+            image_paths=keep(self.image_paths),
+            mask_paths=None if masks is None else keep(masks),
+        )
 
     def camera(self, name: str) -> Camera:
         for cam in self.cameras:

@@ -1,8 +1,39 @@
-"""Parsing of user selections: frame slices and image resolutions."""
+"""Parsing of user selections: frame slices, cameras held out and image resolutions."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 from data_tools.errors import CaptureError
+
+
+@dataclass(frozen=True)
+class CameraSelection:
+    """The ``[cameras]`` table: cameras held out of every step (the reconstruction, the
+    keypoints the tracker fits; `mvcap skeleton --exclude` for the skeleton), so that the
+    result can be judged in them (`mvcap eval --keypoints`).
+
+    Attributes:
+        exclude: camera names (default none).
+    """
+
+    exclude: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        names = tuple(self.exclude)
+        if any(not isinstance(n, str) or not n or "," in n for n in names):
+            raise CaptureError(f"exclude {list(names)!r}: expected camera names")
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise CaptureError(f"exclude: {', '.join(repeated)} named twice")
+        object.__setattr__(self, "exclude", names)
+
+
+def parse_cameras(text: str | None) -> tuple[str, ...] | None:
+    """``"cam1,cam2"`` to ``("cam1", "cam2")``; ``None`` for ``None`` (not given)."""
+    if text is None:
+        return None
+    return tuple(name.strip() for name in text.split(",") if name.strip())
 
 
 def parse_slice(text: str, label: str = "--frames") -> slice:

@@ -28,6 +28,8 @@ FLAG_OF_FIELD = {
     "max_iteration": "--max-iterations",
     "complete_within": "--complete-within",
     "wrong_beyond": "--wrong-beyond",
+    "keypoints.weight": "--keypoint-weight",
+    "exclude": "--exclude",
 }
 
 
@@ -38,10 +40,30 @@ def named_by_flags() -> Iterator[None]:
         yield
     except (CaptureError, ReconError, TrackingError) as exc:
         message = str(exc)
-        field = re.match(r"[a-z_]+", message)
+        field = re.match(r"[a-z_.]+[a-z_]", message)
         if field and field.group() in FLAG_OF_FIELD:
             message = FLAG_OF_FIELD[field.group()] + message[field.end() :]
         raise CaptureError(message) from None
+
+
+def add_exclude_flag(p) -> None:
+    """``--exclude``: cameras held out of the step (`mvcap recon`, `track`, `run`)."""
+    p.add_argument(
+        "--exclude",
+        metavar="CAM[,CAM]",
+        help="cameras to hold out of the reconstruction and the tracker, to judge the result "
+        "in them (mvcap eval OUT --keypoints); recorded in OUT/config.toml [cameras]",
+    )
+
+
+def camera_selection(args, base=None):
+    """``base`` (default: none held out) with ``--exclude`` applied."""
+    from data_tools.capture.selection import CameraSelection, parse_cameras
+
+    names = parse_cameras(args.exclude)
+    base = base or CameraSelection()
+    with named_by_flags():
+        return base if names is None else CameraSelection(names)
 
 
 def given(values: dict) -> dict:

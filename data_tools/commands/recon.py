@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from data_tools.commands.flags import add_exclude_flag, camera_selection
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.workers import add_worker_flags, execution
 
@@ -22,6 +23,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("capture", type=Path, help="capture directory (needs masks/)")
     p.add_argument("out", type=Path, help="output directory")
     p.add_argument("--frames", help="Python slice over the capture's frames, e.g. 0:10 or ::2")
+    add_exclude_flag(p)
     add_recon_flags(p)
     add_worker_flags(p, default="1")
     p.add_argument(
@@ -49,7 +51,10 @@ def run(args) -> int:
             note = f" ({outcome.reason})" if outcome.reason else ""
             say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s{note}")
 
-    outcomes = reconstruct_capture(args.capture, args.out, args.frames, options, how, progress)
+    cameras = camera_selection(args)
+    outcomes = reconstruct_capture(
+        args.capture, args.out, args.frames, options, how, progress, cameras
+    )
     skipped = [o for o in outcomes if o.status == "skipped"]
     for outcome in skipped:
         print(f"recon: skipped frame {outcome.frame}: {outcome.reason}")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from data_tools.commands.flags import named_by_flags
+from data_tools.commands.flags import add_exclude_flag, camera_selection, named_by_flags
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.track_flags import add_track_flags, track_settings
 from data_tools.commands.workers import add_worker_flags, execution
@@ -33,6 +33,7 @@ def add_parser(subparsers) -> None:
         help="every parameter, in the layout of OUT/config.toml; flags given here override it",
     )
     p.add_argument("--frames", help="Python slice over the capture's frames, e.g. 0:10 or ::2")
+    add_exclude_flag(p)
     add_recon_flags(p)
     add_track_flags(p)
     add_worker_flags(p, default="one per core")
@@ -64,6 +65,7 @@ def config_from_args(args):
     config = replace(
         base,
         run=run,
+        cameras=camera_selection(args, base.cameras),
         recon=recon_options(args, base.recon),
         track=track_settings(args, base.track),
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from data_tools.commands.flags import add_exclude_flag, camera_selection
 from data_tools.commands.track_flags import add_track_flags, track_settings
 
 HELP = "track the skeleton through the reconstructed meshes"
@@ -21,6 +22,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("capture", type=Path, help="capture directory (with skeleton.json)")
     p.add_argument("out", type=Path, help="output directory; meshes are read from OUT/meshes")
     p.add_argument("--meshes", type=Path, help="read <frame>.ply from this folder instead")
+    add_exclude_flag(p)
     add_track_flags(p)
     p.add_argument("--force", action="store_true", help="replace earlier tracking outputs")
     p.add_argument("--quiet", action="store_true", help="print only the summary")
@@ -38,5 +40,6 @@ def run(args) -> int:
             print(progress_line(frame, result), file=sys.stderr)
 
     meshes = args.meshes or args.out / "meshes"
-    print(track_capture(args.capture, args.out, meshes, settings, args.force, show))
+    cameras = camera_selection(args)
+    print(track_capture(args.capture, args.out, meshes, settings, args.force, show, cameras))
     return 0

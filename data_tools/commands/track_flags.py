@@ -21,27 +21,16 @@ def add_track_flags(p) -> None:
     p.add_argument(
         "--method", choices=list(METHODS), help=f"{METHOD_HELP} (default {tracker.method})"
     )
-    p.add_argument(
-        "--alpha-c", type=float, metavar="A", help="rho_c steepness, 1/m (default 4 / tau_c)"
-    )
-    p.add_argument(
-        "--tau-c",
-        type=float,
-        metavar="T",
-        help="rho_c midpoint, metres (default: the model mesh's median edge)",
-    )
-    p.add_argument(
-        "--alpha-p",
-        type=float,
-        metavar="A",
-        help=f"rho_p steepness per unit of ZNCC (default {tracker.reliability.alpha:g})",
-    )
-    p.add_argument(
-        "--tau-p",
-        type=float,
-        metavar="T",
-        help=f"rho_p midpoint, a ZNCC value (default {tracker.reliability.tau:g})",
-    )
+    reliability, weight = tracker.reliability, tracker.keypoints.weight
+    keypoints = f"2D keypoints' weight against the surface, 0: meshes alone (default {weight:g})"
+    for flag, metavar, text in (
+        ("--alpha-c", "A", "rho_c steepness, 1/m (default 4 / tau_c)"),
+        ("--tau-c", "T", "rho_c midpoint, metres (default: the model mesh's median edge)"),
+        ("--alpha-p", "A", f"rho_p steepness per unit of ZNCC (default {reliability.alpha:g})"),
+        ("--tau-p", "T", f"rho_p midpoint, a ZNCC value (default {reliability.tau:g})"),
+        ("--keypoint-weight", "W", keypoints),
+    ):
+        p.add_argument(flag, type=float, metavar=metavar, help=text)
     p.add_argument(
         "--metric",
         choices=METRICS,
@@ -85,7 +74,8 @@ def track_settings(args, base=None):
             tracker.reliability, **given({"alpha": args.alpha_p, "tau": args.tau_p})
         )
         chosen = {"method": args.method, "metric": args.metric, "prediction": args.predict}
-        tracker = replace(tracker, reliability=reliability, **given(chosen))
+        keypoints = replace(tracker.keypoints, **given({"weight": args.keypoint_weight}))
+        tracker = replace(tracker, reliability=reliability, keypoints=keypoints, **given(chosen))
         if args.max_iterations is not None:
             criteria = tracker.criteria or ConvergenceCriteria.for_metric(tracker.metric)
             criteria = replace(criteria, max_iteration=args.max_iterations)

@@ -1,4 +1,5 @@
-"""The paper's comparison: the four trackers run on the same meshes, each into
+"""The paper's comparison: the four trackers run on the same meshes (the surface alone: no
+keypoints, which are no part of the paper's method), each into
 OUT/methods/<name>/ (track.json, motion.bvh, model/, as the tracking step writes them, and
 provenance.json: the fingerprint of what it tracked and the digests of those files).
 
@@ -24,6 +25,7 @@ from data_tools.track.outputs import output_digests, write_outputs
 from data_tools.track.sequence import track_sequence
 from data_tools.track.settings import TrackSettings
 from data_tools.track.summary import track_summary
+from tracking.terms.keypoints import KeypointOptions
 from tracking.tracker import METHODS, TrackOptions
 
 METHODS_FOLDER = "methods"
@@ -58,9 +60,10 @@ def run_methods(
     remove_temporaries(Path(out) / METHODS_FOLDER)
     for name in methods:
         target = Path(out) / METHODS_FOLDER / name
-        settings = TrackSettings(tracker=TrackOptions(method=name))
+        options = TrackOptions(method=name, keypoints=KeypointOptions(weight=0.0))
+        settings = TrackSettings(tracker=options)
         fps = settings.frame_rate(capture.fps)
-        fingerprint = track_fingerprint(folder, skeleton, frames, settings, fps)
+        fingerprint = track_fingerprint(folder, skeleton, frames, settings, fps, {})
         if not force and _current(target, frames, fingerprint):
             say(f"eval: method {name}: reusing {target / 'track.json'} (same inputs)")
             continue

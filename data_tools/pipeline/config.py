@@ -6,7 +6,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from data_tools.capture.selection import parse_slice
+from data_tools.capture.selection import CameraSelection, parse_slice
 from data_tools.errors import CaptureError
 from data_tools.files import toml
 from data_tools.reconstruction.options import ReconOptions
@@ -35,10 +35,11 @@ class RunOptions:
 
 @dataclass(frozen=True)
 class RunConfig:
-    """Every parameter of a run: ``[run]``, ``[recon]`` (:class:`ReconOptions`) and
-    ``[track]`` (:class:`TrackSettings`)."""
+    """Every parameter of a run: ``[run]``, ``[cameras]`` (:class:`CameraSelection`),
+    ``[recon]`` (:class:`ReconOptions`) and ``[track]`` (:class:`TrackSettings`)."""
 
     run: RunOptions = field(default_factory=RunOptions)
+    cameras: CameraSelection = field(default_factory=CameraSelection)
     recon: ReconOptions = field(default_factory=ReconOptions)
     track: TrackSettings = field(default_factory=TrackSettings)
 

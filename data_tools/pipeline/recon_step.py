@@ -24,9 +24,11 @@ def reconstruct_step(
     how: Execution,
     redo: bool = False,
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+    exclude: tuple[str, ...] = (),
 ) -> list[FrameOutcome]:
-    """Reconstruct ``frames`` not complete in OUT yet (all of them with ``redo``) and record
-    each frame's outcome; OUT must be locked and its record checked by the caller."""
+    """Reconstruct ``frames`` not complete in OUT yet (all of them with ``redo``), without the
+    cameras ``exclude``, and record each frame's outcome; OUT must be locked and its record
+    checked by the caller."""
     outcomes = reconstruct_frames(
         capture_root,
         out,
@@ -36,6 +38,7 @@ def reconstruct_step(
         scheduler=how.scheduler,
         force=redo,
         on_outcome=on_outcome,
+        exclude=exclude,
     )
     write_frames_record(out, outcomes)
     return outcomes

@@ -79,7 +79,7 @@ def changes(out: Path, capture_root: Path | None, now: dict) -> Change:
     more = f" and {len(keys) - 3} more" if len(keys) > 3 else ""
     return Change(
         f"was made with another configuration ({shown}{more})",
-        recon=any(k.startswith("recon.") for k in keys),
+        recon=any(k.startswith(("recon.", "cameras.")) for k in keys),
     )
 
 
@@ -107,7 +107,7 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 
 
 def config_tables(config: RunConfig) -> dict:
-    """``config`` as TOML tables: ``{"run": ..., "recon": ..., "track": ...}``."""
+    """``config`` as TOML tables: ``{"run": ..., "cameras": ..., "recon": ..., "track": ...}``."""
     return toml.to_dict(config)
 
 

@@ -19,20 +19,20 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
-from data_tools.capture.load import Capture, load_capture
-from data_tools.capture.selection import select
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import CameraSelection, select
 from data_tools.errors import CaptureError
 from data_tools.files import toml
-from data_tools.files.skeleton import read_skeleton
 from data_tools.parallel.runner import check_scheduler, process_memory
 from data_tools.pipeline.config import Execution, RunConfig
+from data_tools.pipeline.keypoint_step import held_out, held_out_lines, keypoint_step
 from data_tools.pipeline.log import RunLog
 from data_tools.pipeline.outdir import check_apart, clear_meshes, locked, restored_on_failure
+from data_tools.pipeline.plan import Plan, capture_with_masks, make_plan
 from data_tools.pipeline.recon_step import (
     FRAMES_RECORD,
     describe,
@@ -52,25 +52,11 @@ from data_tools.pipeline.track_step import is_current, track_fingerprint, track_
 from data_tools.reconstruction.files import MESHES
 from data_tools.reconstruction.frames import FrameOutcome
 from data_tools.reconstruction.options import ReconOptions
+from data_tools.track.keypoints import KeypointSource
 from data_tools.track.observations import required_skeleton, tracked_frames
 from data_tools.track.outputs import existing_outputs
 from data_tools.track.settings import TrackSettings
 from data_tools.track.summary import progress_line
-from tracking.skeleton import Skeleton
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What a run does, checked before anything is written.
-
-    Attributes:
-        capture: the loaded capture; ``skeleton``: its skeleton at the first frame.
-        frames: the frame ids to reconstruct and track.
-    """
-
-    capture: Capture
-    skeleton: Skeleton
-    frames: list[str]
 
 
 def run_pipeline(capture_root: Path, out: Path, config: RunConfig, how: Execution) -> str:
@@ -88,26 +74,16 @@ def run_pipeline(capture_root: Path, out: Path, config: RunConfig, how: Executio
             log.line(f"mvcap run {capture_root} {out}")
             log.line(f"execution: {how.describe()}")
             log.block("configuration:", toml.dumps(tables))
-            lines = [f"run          {out}"]
+            lines = [f"run          {out}", *held_out_lines(plan.capture, config.cameras)]
             lines += _reconstruct(out, plan, config.recon, how, log)
+            lines += keypoint_step(
+                plan.capture, plan.skeleton, plan.frames, config.track, how.quiet, log.line
+            )
             lines += _track(out, plan, config.track, how, log)
             lines.append(f"log          {log.path}")
             log.line(f"driver peak resident memory {process_memory()['peak_rss_mib']} MiB")
             log.line("finished")
     return "\n".join(lines)
-
-
-def make_plan(capture_root: Path, config: RunConfig) -> Plan:
-    """Check the capture, the frames and the skeleton."""
-    capture = _capture_with_masks(capture_root)
-    frames = select(capture.frames, config.run.frames, "frames")
-    if frames[0] != capture.frames[0]:
-        raise CaptureError(
-            f"frames {config.run.frames}: leaves out the capture's first frame "
-            f"{capture.frames[0]}, which skeleton.json describes and tracking starts from"
-        )
-    skeleton = _skeleton(capture, capture_root / config.run.skeleton)
-    return Plan(capture, skeleton, frames)
 
 
 def reconstruct_capture(
@@ -117,14 +93,19 @@ def reconstruct_capture(
     options: ReconOptions,
     how: Execution,
     on_outcome: Callable[[FrameOutcome, list[str]], None] = lambda outcome, frames: None,
+    cameras: CameraSelection | None = None,
 ) -> list[FrameOutcome]:
-    """`mvcap recon`: the recon step alone. ``how.force`` redoes the frames that are complete
-    and accepts other options than OUT's, after which OUT keeps only this step's frames.
-    ``on_outcome`` is called with each frame's outcome and the frames selected."""
+    """`mvcap recon`: the recon step alone, without the ``cameras`` held out. ``how.force``
+    redoes the frames that are complete and accepts other options than OUT's, after which OUT
+    keeps only this step's frames. ``on_outcome`` is called with each frame's outcome and the
+    frames selected."""
     check_apart(capture_root, out)
+    cameras = cameras or CameraSelection()
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
-    frames = select(_capture_with_masks(capture_root).frames, selection)
-    tables = {"recon": toml.to_dict(options)}
+    capture = capture_with_masks(capture_root)
+    capture.without(cameras.exclude)
+    frames = select(capture.frames, selection)
+    tables = {"recon": toml.to_dict(options), "cameras": toml.to_dict(cameras)}
     _checked(out, None, tables, how.force)
     if how.scheduler is not None:
         check_scheduler(how.scheduler)
@@ -137,7 +118,9 @@ def reconstruct_capture(
             on_outcome(outcome, frames)
 
         begin(out, capture_root, tables, how.force, same_capture=False)
-        outcomes = reconstruct_step(capture_root, out, frames, options, how, how.force, seen)
+        outcomes = reconstruct_step(
+            capture_root, out, frames, options, how, how.force, seen, cameras.exclude
+        )
         if all(o.status == "skipped" for o in outcomes):
             first, more = outcomes[0], len(outcomes) - 1
             extra = f" ({more} more frames skipped)" if more else ""
@@ -154,12 +137,16 @@ def track_capture(
     settings: TrackSettings,
     force: bool,
     on_frame: Callable = lambda frame, result: None,
+    cameras: CameraSelection | None = None,
 ) -> str:
-    """`mvcap track`: the tracking step alone, from ``meshes``; refuses to replace earlier
-    tracking outputs without ``force``. Returns the summary to print."""
+    """`mvcap track`: the tracking step alone, from ``meshes``, with the keypoints of the
+    cameras not held out; refuses to replace earlier tracking outputs without ``force``.
+    Returns the summary to print."""
     check_apart(capture_root, out)
+    cameras = cameras or CameraSelection()
     capture = load_capture(capture_root)
     skeleton = required_skeleton(capture)
+    used = capture.without(cameras.exclude)
     frames = tracked_frames(meshes, capture.frames)
     existing = existing_outputs(out)
     if existing and not force:
@@ -167,12 +154,14 @@ def track_capture(
             f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
         )
     fps = settings.frame_rate(capture.fps)
-    fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps)
+    keypoints = KeypointSource(used, skeleton, frames, settings)
+    fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps, keypoints.record)
     with locked(out):
+        write_tables(out, {"cameras": toml.to_dict(cameras)})
         lines = track_step(
-            out, skeleton, meshes, frames, settings, fps, fingerprint, on_frame=on_frame
+            out, skeleton, meshes, frames, settings, fps, fingerprint, keypoints, on_frame
         )
-    return "\n".join(lines)
+    return "\n".join([*held_out_lines(capture, cameras), *lines])
 
 
 def _checked(out: Path, capture_root: Path, tables: dict, force: bool) -> Change:
@@ -196,23 +185,6 @@ def begin(
     update_state(out, capture=str(capture_root))
 
 
-def _capture_with_masks(capture_root: Path) -> Capture:
-    capture = load_capture(capture_root)
-    if not capture.has_masks:
-        raise CaptureError(f"{capture_root}: no masks/: run `mvcap ingest {capture_root}` first")
-    return capture
-
-
-def _skeleton(capture: Capture, path: Path) -> Skeleton:
-    if path == capture.root / "skeleton.json" and capture.skeleton is not None:
-        return capture.skeleton
-    if not path.is_file():
-        raise CaptureError(
-            f"{path}: file not found (the tracker needs the skeleton at the first frame)"
-        )
-    return read_skeleton(path)
-
-
 def _reconstruct(
     out: Path, plan: Plan, options: ReconOptions, how: Execution, log: RunLog
 ) -> list[str]:
@@ -227,7 +199,13 @@ def _reconstruct(
             log.frame("recon", outcome.frame, describe(outcome))
 
         outcomes = reconstruct_step(
-            plan.capture.root, out, plan.frames, options, how, on_outcome=on_outcome
+            plan.capture.root,
+            out,
+            plan.frames,
+            options,
+            how,
+            on_outcome=on_outcome,
+            exclude=held_out(plan.capture, plan.used),
         )
     line = summary_line(outcomes, time.perf_counter() - start)
     log.line(line)
@@ -250,7 +228,10 @@ def _track(
     its summary lines."""
     folder = out / MESHES
     fps = settings.frame_rate(plan.capture.fps)
-    fingerprint = track_fingerprint(folder, plan.skeleton, plan.frames, settings, fps)
+    keypoints = KeypointSource(plan.used, plan.skeleton, plan.frames, settings)
+    fingerprint = track_fingerprint(
+        folder, plan.skeleton, plan.frames, settings, fps, keypoints.record
+    )
     if is_current(out, plan.frames, fingerprint):
         line = f"track        kept {out / 'track.json'} (its inputs are unchanged)"
         log.line(line)
@@ -273,6 +254,7 @@ def _track(
             settings,
             fps,
             fingerprint,
+            keypoints,
             on_frame=on_frame,
             on_fit=lambda result: iterations_bar.update(result.iterations),
         )

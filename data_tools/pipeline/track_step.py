@@ -13,6 +13,7 @@ from data_tools.files.digest import file_digest, value_digest
 from data_tools.files.skeleton import skeleton_to_dict
 from data_tools.files.track import read_track
 from data_tools.pipeline.record import read_state, update_state, write_tables
+from data_tools.track.keypoints import KeypointSource
 from data_tools.track.outputs import output_digests, write_outputs
 from data_tools.track.sequence import track_sequence
 from data_tools.track.settings import TrackSettings
@@ -30,28 +31,36 @@ def track_step(
     settings: TrackSettings,
     fps: float,
     fingerprint: str,
+    keypoints: KeypointSource,
     on_frame: Callable[[str, TrackedFrame], None] = lambda frame, result: None,
     on_fit: Callable[[FitResult], None] = lambda result: None,
 ) -> list[str]:
-    """Track ``folder``'s meshes of ``frames`` into OUT; returns the summary lines.
+    """Track ``folder``'s meshes of ``frames``, and the ``keypoints`` where there are any, into
+    OUT; returns the summary lines.
 
     ``fps``: frame numbers per second of the outputs (``settings.frame_rate`` of the capture's).
     ``fingerprint`` (:func:`track_fingerprint` of these inputs) is recorded once the outputs
     are complete. OUT must be locked by the caller.
     """
-    tracker = track_sequence(skeleton, folder, frames, settings, on_frame, on_fit)
+    seen, why = keypoints.load()
+    tracker = track_sequence(skeleton, folder, frames, settings, on_frame, on_fit, seen)
     update_state(out, track_inputs=None, track_outputs=None)
     write_tables(out, {"track": toml.to_dict(settings)})
-    write_outputs(out, tracker, frames, settings, fps, folder)
+    write_outputs(out, tracker, frames, settings, fps, folder, seen)
     update_state(out, track_inputs=fingerprint, track_outputs=output_digests(out))
-    return track_summary(tracker, frames, out).splitlines()
+    return track_summary(tracker, frames, out, seen, why).splitlines()
 
 
 def track_fingerprint(
-    folder: Path, skeleton: Skeleton, frames: list[str], settings: TrackSettings, fps: float
+    folder: Path,
+    skeleton: Skeleton,
+    frames: list[str],
+    settings: TrackSettings,
+    fps: float,
+    keypoints: dict,
 ) -> str:
     """SHA-256 of everything the tracking step reads: settings, frame rate, skeleton, frames,
-    meshes."""
+    meshes, keypoints (:attr:`KeypointSource.record`)."""
     meshes = {
         frame: file_digest(path) if path.is_file() else "missing"
         for frame in frames
@@ -62,6 +71,7 @@ def track_fingerprint(
         "fps": fps,
         "skeleton": skeleton_to_dict(skeleton),
         "frames": frames,
+        "keypoints": keypoints,
     }
     return value_digest({**header, "meshes": meshes})
 

@@ -46,6 +46,7 @@ def reconstruct_frames(
     scheduler: str | None = None,
     force: bool = False,
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+    exclude: tuple[str, ...] = (),
 ) -> list[FrameOutcome]:
     """Reconstruct ``frames`` into ``out/meshes``.
 
@@ -53,13 +54,14 @@ def reconstruct_frames(
         workers, scheduler: where the frames run (:func:`data_tools.parallel.runner.run_frames`).
         force: redo frames that are already complete.
         on_outcome: called as each frame finishes (for progress reporting).
+        exclude: cameras left out (held out of the whole run, :meth:`Capture.without`).
 
     Returns:
         One outcome per frame, in the order of ``frames``.
     """
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = list(frames)
-    capture = _capture(capture_root, _signature(capture_root))
+    capture = _capture(capture_root, _signature(capture_root)).without(exclude)
     kept = [
         f for f in frames if not force and frame_complete(out, f, frame_inputs(capture, f, options))
     ]
@@ -68,7 +70,7 @@ def reconstruct_frames(
     outcomes = [FrameOutcome(f, "kept") for f in kept]
     for outcome in outcomes:
         on_outcome(outcome)
-    args = (capture_root, out, options)
+    args = (capture_root, out, options, tuple(exclude))
     for outcome in run_frames(_frame_task, todo, args, workers, scheduler, name="recon"):
         outcomes.append(outcome)
         on_outcome(outcome)
@@ -76,10 +78,12 @@ def reconstruct_frames(
     return sorted(outcomes, key=lambda o: order[o.frame])
 
 
-def _frame_task(frame: str, capture_root: Path, out: Path, options: ReconOptions) -> FrameOutcome:
+def _frame_task(
+    frame: str, capture_root: Path, out: Path, options: ReconOptions, exclude: tuple[str, ...]
+) -> FrameOutcome:
     """One frame, on whatever worker runs it; bad input skips the frame instead of failing."""
     try:
-        capture = _capture(capture_root, _signature(capture_root))
+        capture = _capture(capture_root, _signature(capture_root)).without(exclude)
         inputs = frame_inputs(capture, frame, options)
         result = reconstruct_frame(capture, frame, options)
         calibration = calibration_digest(capture.cameras)

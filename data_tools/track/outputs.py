@@ -17,6 +17,7 @@ from data_tools.files.jsonio import write_json
 from data_tools.files.motion import Motion, frame_times, in_axes
 from data_tools.files.skeleton import write_skeleton
 from data_tools.files.track import Track
+from data_tools.track.keypoints import TrackedKeypoints
 from data_tools.track.observations import read_mesh
 from data_tools.track.settings import TrackSettings
 from recon.mesh import Mesh
@@ -55,9 +56,11 @@ def write_outputs(
     settings: TrackSettings,
     fps: float,
     meshes: Path,
+    keypoints: TrackedKeypoints | None = None,
 ) -> None:
     """Every file of :data:`OUTPUTS`; ``fps``: frame numbers per second (the motion's times),
-    ``meshes``: the folder of the meshes tracked (the first one's ZNCC colours motion.glb)."""
+    ``meshes``: the folder of the meshes tracked (the first one's ZNCC colours motion.glb),
+    ``keypoints``: those the tracker was given (recorded in track.json)."""
     out.mkdir(parents=True, exist_ok=True)
     model = tracker.model
     with replaced_folder(out / "model", force=True) as tmp:
@@ -67,8 +70,10 @@ def write_outputs(
         write_ply(tmp / "model.ply", mesh)
         write_skeleton(tmp / "skeleton.json", model.skeleton)
     results = fill_gaps(tracker.space, tracker.results)
-    record = track_record(tracker, frames, results)
+    record = track_record(tracker, frames, results, () if keypoints is None else keypoints.cameras)
     record["fps"] = fps
+    if keypoints is not None:
+        record["tracker"]["keypoints"] = _keypoint_record(tracker, keypoints)
     write_json(out / "track.json", record, rows="frames")
     motion = Motion(
         model.skeleton,
@@ -124,9 +129,16 @@ def joint_track(
     return Track(list(skeleton.names), skeleton.parents.tolist(), frames, joints, extras or [])
 
 
-def track_record(tracker: Tracker, frames: list[str], results: list[TrackedFrame]) -> dict:
-    """track.json: the shared schema, per frame the pose and fit, and the tracker's settings."""
-    track = joint_track(tracker, frames, results, [_frame_extras(tracker, r) for r in results])
+def track_record(
+    tracker: Tracker,
+    frames: list[str],
+    results: list[TrackedFrame],
+    cameras: tuple[str, ...] = (),
+) -> dict:
+    """track.json: the shared schema, per frame the pose and fit, and the tracker's settings;
+    ``cameras``: the keypoints' cameras, which a frame's ``mirrored_views`` name."""
+    extras = [_frame_extras(tracker, r, cameras) for r in results]
+    track = joint_track(tracker, frames, results, extras)
     options = tracker.options
     record = track.to_dict()
     record["skipped"] = [
@@ -150,7 +162,22 @@ def track_record(tracker: Tracker, frames: list[str], results: list[TrackedFrame
     return record
 
 
-def _frame_extras(tracker: Tracker, result: TrackedFrame) -> dict:
+def _keypoint_record(tracker: Tracker, keypoints: TrackedKeypoints) -> dict:
+    """track.json's ``tracker.keypoints``: the cameras, the markers and their offsets from the
+    joints at the model's frame and the weight."""
+    skeleton = tracker.model.skeleton
+    markers = keypoints.markers
+    offsets = np.linalg.norm(markers.rest - skeleton.positions[markers.joints], axis=1)
+    return {
+        "cameras": list(keypoints.cameras),
+        "weight": tracker.options.keypoints.weight,
+        "marker_offsets_m": {
+            skeleton.names[j]: round(float(d), 4) for j, d in zip(markers.joints, offsets)
+        },
+    }
+
+
+def _frame_extras(tracker: Tracker, result: TrackedFrame, names: tuple[str, ...]) -> dict:
     extras = {
         "pose": {
             "root": result.pose.root.tolist(),
@@ -165,6 +192,9 @@ def _frame_extras(tracker: Tracker, result: TrackedFrame) -> dict:
         "seconds": round(result.seconds, 4),
         "status": result.status,
     }
+    if result.keypoint_px is not None:
+        extras["keypoint_px"] = _finite_or_none(round(result.keypoint_px, 2))
+        extras["mirrored_views"] = [names[v] for v in result.mirrored]
     if result.reason:
         extras["reason"] = result.reason
     return extras

@@ -8,6 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from data_tools.track.fit import check_fit
+from data_tools.track.keypoints import TrackedKeypoints
 from data_tools.track.observations import (
     load_mesh,
     model_from_mesh,
@@ -29,8 +30,10 @@ def track_sequence(
     settings: TrackSettings,
     on_frame: Callable[[str, TrackedFrame], None] = lambda frame, fit: None,
     on_fit: Callable[[FitResult], None] = lambda result: None,
+    keypoints: TrackedKeypoints | None = None,
 ) -> Tracker:
-    """Track ``folder/<frame>.ply`` for each of ``frames``, the model built from the first.
+    """Track ``folder/<frame>.ply`` for each of ``frames``, the model built from the first,
+    and the frames' ``keypoints`` where there are any.
 
     Args:
         skeleton: the skeleton at the first frame.
@@ -43,7 +46,8 @@ def track_sequence(
     mesh = read_mesh(first)
     check_fit(skeleton, mesh, first)
     model = model_from_mesh(skeleton, mesh, settings.tracker.model)
-    tracker = Tracker(model, settings.options_for(model))
+    markers, views = (None, None) if keypoints is None else (keypoints.markers, keypoints.views)
+    tracker = Tracker(model, settings.options_for(model), markers=markers, views=views)
     tracker.on_fit = on_fit
     for frame in frames:
         path = folder / f"{frame}.ply"
@@ -54,6 +58,7 @@ def track_sequence(
         if observed is not None:
             observation = observation_from_mesh(observed, path, tracker.options)
             observation = without_surroundings(observation, model)
-        fitted = tracker.step(observation) if observation else tracker.carry(reason)
+        detected = None if keypoints is None else keypoints.frames.get(frame)
+        fitted = tracker.step(observation, detected) if observation else tracker.carry(reason)
         on_frame(frame, fitted)
     return tracker

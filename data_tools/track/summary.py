@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from data_tools.track.keypoints import TrackedKeypoints
 from tracking.tracker import METHODS, TrackedFrame, Tracker
 
 
@@ -18,7 +19,15 @@ def progress_line(frame: str, result: TrackedFrame) -> str:
     )
 
 
-def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
+def track_summary(
+    tracker: Tracker,
+    frames: list[str],
+    out: Path,
+    keypoints: TrackedKeypoints | None = None,
+    why: str = "",
+) -> str:
+    """The summary: frames, model, the keypoints used (or why none), time, suspect, missing,
+    files; ``why``: why there are no ``keypoints``."""
     results = tracker.results
     suspect = [f for f, r in zip(frames, results) if r.status == "suspect"]
     missing = [f"{f} ({r.reason})" for f, r in zip(frames, results) if r.status == "missing"]
@@ -30,6 +39,7 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"{tracker.options.method}, model {len(tracker.model.vertices)} vertices "
         f"(edge {100 * tracker.model.edge:.1f} cm)",
         *_reliability_line(tracker),
+        _keypoint_line(tracker, keypoints, why),
         f"time         median {np.median(seconds):.2f} s per frame",
         f"suspect      {_listed(suspect)}",
         f"missing      {carried}",
@@ -37,6 +47,19 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"motion       {out / 'motion.bvh'}, {out / 'motion.glb'}, {out / 'joints.c3d'}",
     ]
     return "\n".join(lines)
+
+
+def _keypoint_line(tracker: Tracker, keypoints: TrackedKeypoints | None, why: str) -> str:
+    if keypoints is None:
+        return f"keypoints    not used: {why or 'none given'}; the meshes alone"
+    pixels = [r.keypoint_px for r in tracker.results[1:] if r.keypoint_px is not None]
+    pixels = [p for p in pixels if np.isfinite(p)]
+    median = f", median residual {np.median(pixels):.1f} px" if pixels else ""
+    frames = sum(f is not None for f in keypoints.frames.values())
+    return (
+        f"keypoints    {len(keypoints.markers.joints)} joints in {len(keypoints.cameras)} "
+        f"cameras ({', '.join(keypoints.cameras)}), {frames} frames{median}"
+    )
 
 
 def _reliability_line(tracker: Tracker) -> list[str]:

@@ -189,7 +189,8 @@ def test_eval_keypoints_scores_a_track_in_the_held_out_camera(keypoint_capture, 
         (out / "track.json").write_text(json.dumps(track))
         argv = ["eval", str(out), "--keypoints", "--capture", str(keypoint_capture)]
         assert main(argv) == 0
-        assert f"keypoints {HELD_OUT}: median over joints" in capsys.readouterr().out
+        said = capsys.readouterr().out
+        assert f"keypoints {HELD_OUT} (held out of the skeleton fit only): median over" in said
         result = json.loads((out / "eval_keypoints.json").read_text())
         assert result["frames"] == 2 and list(result["cameras"]) == [HELD_OUT]
         table = result["cameras"][HELD_OUT]
