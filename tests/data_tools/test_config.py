@@ -122,13 +122,26 @@ def test_paths_outside_capture_and_out_are_refused(options, key, tmp_path):
         check_paths(RunConfig(run=options), tmp_path / "capture", tmp_path / "out")
 
 
-def test_paths_inside_either_directory_are_accepted(tmp_path):
+def test_paths_inside_either_directory_are_accepted_and_their_neighbours_are_not(tmp_path):
+    """Inside the capture or OUT (both allowed for every path, also by a detour through
+    ``..``) passes; a folder beside them whose name begins with theirs is outside."""
     capture, out = tmp_path / "capture", tmp_path / "out"
     capture.mkdir()
-    inside = RunOptions(skeleton="skeletons/t0.json", logs=str(out / "logs" / "a"))
-    check_paths(RunConfig(run=inside), capture, out)
-    # The skeleton may also live in OUT: both directories are allowed for every path.
-    check_paths(RunConfig(run=RunOptions(skeleton=str(out / "s.json"))), capture, out)
+    accepted = [
+        RunOptions(skeleton="skeletons/t0.json", logs=str(out / "logs" / "a")),
+        RunOptions(skeleton=str(out / "s.json"), logs=str(capture / "logs")),
+        RunOptions(skeleton="../capture/skeletons/../t0.json", logs="../out/x/../logs"),
+    ]
+    refused = [
+        (RunOptions(skeleton="../capture-old/t0.json"), "run.skeleton"),
+        (RunOptions(skeleton=str(tmp_path / "outside.json")), "run.skeleton"),
+        (RunOptions(logs="../out2/logs"), "run.logs"),
+    ]
+    for options in accepted:
+        check_paths(RunConfig(run=options), capture, out)
+    for options, key in refused:
+        with pytest.raises(CaptureError, match=f"{key} = .* leads outside"):
+            check_paths(RunConfig(run=options), capture, out)
 
 
 def test_differences_ignore_the_log_folder_only():

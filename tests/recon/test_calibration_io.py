@@ -43,14 +43,15 @@ def _same(a: Camera, b: Camera, atol=1e-9):
 def test_colmap_text_round_trip(tmp_path, dist):
     cams = _cameras(dist=dist)
     write_colmap_text(cams, tmp_path)
-    for a, b in zip(cams, read_colmap(tmp_path)):
+    for a, b in zip(cams, read_colmap(tmp_path), strict=True):
         _same(a, b)
 
 
 def test_easymocap_round_trip(tmp_path):
     cams = _cameras(dist=[0.1, -0.02, 0.001, -0.002, 0.003])
     write_easymocap(cams, tmp_path / "intri.yml", tmp_path / "extri.yml")
-    for a, b in zip(cams, read_easymocap(tmp_path / "intri.yml", tmp_path / "extri.yml")):
+    read = read_easymocap(tmp_path / "intri.yml", tmp_path / "extri.yml")
+    for a, b in zip(cams, read, strict=True):
         _same(a, b)
 
 
