@@ -215,7 +215,7 @@ def test_an_arm_the_detector_got_wrong_is_found_again_on_the_hull(seen):
     assert np.array_equal(refit.positions[others], wrong[others])
     fitted, _ = fit_body_to_rims(refit, radii, *rays, EDGE)  # as `mvcap skeleton` goes on
     error = np.linalg.norm(fitted.positions - truth.positions, axis=1)
-    assert error[left].max() < 0.03, error[left].round(3)  # measured 0.5 cm, 0.2 cm
+    assert error[left].max() < 0.012, error[left].round(4)  # measured 0.55 cm, 0.20 cm
 
 
 def template_like(truth: Skeleton) -> Skeleton:

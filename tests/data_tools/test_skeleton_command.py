@@ -118,7 +118,7 @@ def test_the_hull_method_finds_a_deep_crouch_of_real_motion(shared_data, tmp_pat
     (root / "skeleton.json").unlink()
     assert main(["skeleton", str(root), "--method", "hull"]) == 0
     error = np.linalg.norm(read_skeleton(root / "skeleton.json").positions - truth, axis=1)
-    assert error.mean() < 0.03 and error.max() < 0.08, error.round(3)  # measured 0.4, 3.1 cm
+    assert error.mean() < 0.012 and error.max() < 0.08, error.round(3)  # measured 0.55, 3.1 cm
 
 
 def test_a_detector_skeleton_the_hull_refutes_gives_way_to_the_hull_method(

@@ -48,10 +48,10 @@ def test_track_writes_track_json_bvh_and_model(capture, tmp_path, capsys):
     assert track.frames == list(FRAMES) and track.joints == truth.joints
     record = json.loads((out / "track.json").read_text())
     assert record["tracker"]["method"] == "full" and record["tracker"]["tau_c"] > 0
-    # the true surfaces: every frame fits, within a hundredth of the model's edge (measured
-    # 0.002 edges at 1 cm)
+    # the true surfaces: every frame fits, within 0.002 of the model's edge (measured at most
+    # 0.0008 edges at 1 cm)
     error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
-    assert np.all(error < 0.01 * record["tracker"]["model_edge_m"]), error
+    assert np.all(error < 0.002 * record["tracker"]["model_edge_m"]), error
     for frame in record["frames"]:
         assert frame["status"] == "ok" and frame["converged"] and frame["seconds"] >= 0
         assert {"pose", "energy", "iterations", "rms_m", "converged"} <= frame.keys()
@@ -180,4 +180,4 @@ def test_a_phantom_part_away_from_the_body_is_not_fitted(capture, tmp_path, caps
     truth = read_track(capture / "ground_truth" / "joints.json")
     edge = json.loads((out / "track.json").read_text())["tracker"]["model_edge_m"]
     error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
-    assert np.all(error < 0.01 * edge), error
+    assert np.all(error < 0.002 * edge), error  # measured at most 0.0008 edges, as without it

@@ -158,13 +158,13 @@ def fibonacci_sphere(n: int) -> np.ndarray:
 
 def test_a_phantom_fails_icp_and_rho_c_and_not_rho_p_or_full(apart):
     """Arms apart, a phantom beside arm C. Measured (mean / worst joint, edges): icp 0.34 /
-    0.84, rho_c 0.37 / 0.79, rho_p 0.003 / 0.005, full 0.002 / 0.003."""
+    0.84, rho_c 0.37 / 0.79, rho_p 0.0031 / 0.0048, full 0.0020 / 0.0028."""
     truth = perturbed(apart, seed=1, translation=0.01, rotation=0.02)
     found = errors(apart, with_phantom(apart, truth, apart.observe(apart.surface(truth))), truth)
     for method in ("icp", "rho_c"):
         assert found[method][0] > 0.25, found
-    for method in ("rho_p", "full"):
-        assert found[method][1] < 0.05, found
+    for method, worst in (("rho_p", 0.012), ("full", 0.007)):
+        assert found[method][1] < worst, found
     assert found["icp"][0] - found["full"][0] > 0.25, found
     # nothing in contact: rho_c has nothing to fix on top of rho_p
     assert abs(found["full"][0] - found["rho_p"][0]) * apart.model.edge < 0.001, found
