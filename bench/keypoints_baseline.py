@@ -8,7 +8,7 @@ same way in a camera held out of everything.
 Detections: CAPTURE/keypoints/ (`mvcap keypoints`; made here where missing). Per frame, the
 cameras but the held-out ones: each view's left and right resolved against the others, then
 each landmark triangulated robustly and weighted by the detector's confidence
-(:func:`data_tools.track.keypoints.resolved_landmarks`, :mod:`recon.triangulation`), mapped onto
+(:func:`data_tools.keypoints.views.resolved_landmarks`, :mod:`recon.triangulation`), mapped onto
 mvcap's joints; a joint no two views agree on keeps the previous frame's position (as a
 peer would interpolate). Each ``--run`` is a mvcap OUT made with ``--exclude`` the same cameras:
 its track.json is scored in the same run by the same function
@@ -30,7 +30,7 @@ from data_tools.detect.landmarks import joints_from_landmarks
 from data_tools.evaluation.keypoints import LIMBS, held_out_table, summary_line
 from data_tools.files.track import read_track
 from data_tools.keypoints.step import detect_keypoints
-from data_tools.track.keypoints import resolved_landmarks
+from data_tools.keypoints.views import resolved_landmarks
 from tracking.human import NAMES
 
 

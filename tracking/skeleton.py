@@ -49,6 +49,21 @@ class Skeleton:
         """Each bone named after its child joint."""
         return [self.names[child] for _, child in self.bones]
 
+    @property
+    def lengths(self) -> np.ndarray:
+        """``(B,) float64`` bone lengths, metres, in :attr:`bones` order."""
+        bones = self.bones
+        return np.linalg.norm(self.positions[bones[:, 1]] - self.positions[bones[:, 0]], axis=1)
+
+    def with_lengths(self, lengths: np.ndarray) -> Skeleton:
+        """The skeleton with each bone ``(B,)`` metres long, along its own direction (the root
+        stays, each joint is moved with its parent)."""
+        positions = self.positions.copy()
+        for (parent, child), length in zip(self.bones, np.asarray(lengths, dtype=np.float64)):
+            bone = self.positions[child] - self.positions[parent]
+            positions[child] = positions[parent] + bone * (length / np.linalg.norm(bone))
+        return Skeleton(self.names, self.parents, positions)
+
     def index(self, name: str) -> int:
         try:
             return self.names.index(name)

@@ -30,6 +30,13 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("--up", default="auto", help="hull method: up axis, auto or +z, -y, ...")
     p.add_argument("--exclude", default="", help="cameras to leave out of the fit: cam1,cam2")
+    p.add_argument(
+        "--length-frames",
+        type=int,
+        default=30,
+        metavar="N",
+        help="few cameras: bone lengths from the keypoints of N frames from --frame (default 30)",
+    )
     p.add_argument("--force", action="store_true", help="replace an existing skeleton.json")
     p.set_defaults(run=run)
 
@@ -41,7 +48,12 @@ def run(args) -> int:
     template = None if args.template == "human" else Path(args.template)
     exclude = tuple(name for name in args.exclude.split(",") if name)
     options = SkeletonOptions(
-        args.method, args.frame, template, exclude, HullFitOptions(up=args.up)
+        args.method,
+        args.frame,
+        template,
+        exclude,
+        HullFitOptions(up=args.up),
+        length_frames=args.length_frames,
     )
     record = make_skeleton(args.capture, options, args.force)
     moved = max(record["moved_from_start_m"].values())

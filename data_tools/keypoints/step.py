@@ -38,12 +38,10 @@ def detect_keypoints(
     on_frame: Callable[[str], None] = lambda frame: None,
 ) -> KeypointOutcome:
     """Detect the landmarks of ``frames`` in every camera of ``capture`` where the stored
-    ones do not hold (all of them with ``force``)."""
-    from data_tools.detect.mediapipe_models import PoseDetector
-
-    name = detector_name()
+    ones do not hold (all of them with ``force``); the detector (the ``pose`` extra) is only
+    needed where something is to be detected."""
     detected, kept, empty = [], [], []
-    with PoseDetector() as detector:
+    with _Detector() as detector:
         for frame in frames:
             path = keypoints_path(capture.root, frame)
             earlier = {} if force else _earlier(path)
@@ -52,8 +50,7 @@ def detect_keypoints(
                 digest = file_digest(capture.image_paths[camera][frame])
                 found = earlier.get(camera)
                 if found is None or found.image != digest:
-                    uv, confidence, turns = detector.detect_any_way_up(capture.image(camera, frame))
-                    found, fresh = Detected(uv, confidence, turns, digest, name), True
+                    found, fresh = detector.detect(capture.image(camera, frame), digest), True
                 cameras[camera] = found
                 if not found.confidence.any():
                     empty.append((frame, camera))
@@ -62,6 +59,28 @@ def detect_keypoints(
             (detected if fresh else kept).append(frame)
             on_frame(frame)
     return KeypointOutcome(detected, kept, empty)
+
+
+class _Detector:
+    """MediaPipe Pose, opened at its first use and closed with the block."""
+
+    def __init__(self):
+        self._pose, self._name = None, ""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        if self._pose is not None:
+            self._pose.__exit__(*exc)
+
+    def detect(self, image, digest: str) -> Detected:
+        if self._pose is None:
+            from data_tools.detect.mediapipe_models import PoseDetector
+
+            self._pose, self._name = PoseDetector().__enter__(), detector_name()
+        uv, confidence, turns = self._pose.detect_any_way_up(image)
+        return Detected(uv, confidence, turns, digest, self._name)
 
 
 def _earlier(path) -> dict[str, Detected]:

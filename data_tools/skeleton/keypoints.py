@@ -1,7 +1,8 @@
-"""The skeleton from a 2D pose detector: MediaPipe's landmarks in every view, triangulated
-robustly (:mod:`recon.triangulation`: RANSAC over views, confidence weights, distortion, a
-left/right mirror per view), then mapped onto mvcap's human joints
-(:mod:`data_tools.detect.landmarks`)."""
+"""The skeleton from a 2D pose detector: MediaPipe's landmarks in every view (the keypoint
+step's, CAPTURE/keypoints/), triangulated robustly (:mod:`recon.triangulation`: RANSAC over
+views, confidence weights, distortion, a left/right mirror per view), then mapped onto mvcap's
+human joints (:mod:`data_tools.detect.landmarks`); where few cameras see the subject, each
+bone as long as the keypoints make it over several frames (:func:`lengths_over_frames`)."""
 
 from __future__ import annotations
 
@@ -9,9 +10,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from data_tools.capture.load import Capture
 from data_tools.detect.landmarks import MIRROR, joint_weights, joints_from_landmarks
-from data_tools.detect.mediapipe_models import PoseDetector
 from data_tools.errors import CaptureError
+from data_tools.keypoints.step import detect_keypoints
+from data_tools.keypoints.views import resolved_landmarks, stored_landmarks
 from recon.camera import Camera
 from recon.triangulation import Triangulated, TriangulationOptions, triangulate
 from tracking.human import NAMES, PARENTS, human_template
@@ -28,12 +31,49 @@ class Detections:
     turns: np.ndarray
 
 
-def detect_views(images: list[np.ndarray]) -> Detections:
-    """MediaPipe Pose in each ``(H, W, 3) uint8`` RGB image, any way up."""
-    with PoseDetector() as detector:
-        found = [detector.detect_any_way_up(image) for image in images]
-    uv, confidence, turns = zip(*found)
-    return Detections(np.stack(uv), np.stack(confidence), np.array(turns))
+def stored_detections(capture: Capture, frames: list[str]) -> Detections:
+    """The landmarks the keypoint step stored for the first of ``frames`` in the capture's
+    cameras, detected first where they are not stored for any of ``frames``
+    (:func:`data_tools.keypoints.step.detect_keypoints`; the tracker reads them later)."""
+    detect_keypoints(capture, frames)
+    found = stored_landmarks(capture, frames[0])
+    if found is None:
+        raise CaptureError(f"frame {frames[0]}: no stored keypoints for every camera")
+    return Detections(*found)
+
+
+def lengths_over_frames(
+    skeleton: Skeleton, capture: Capture, frames: list[str], template: Skeleton
+) -> tuple[Skeleton, dict]:
+    """``skeleton`` with each bone as long as the median of its lengths in the keypoints
+    triangulated at ``frames`` (its direction kept), and per bone the frames that measured it
+    and their spread (metres, median absolute deviation). One frame's triangulation from few
+    views is a few centimetres off per joint; the bones of a body do not change."""
+    weights = joint_weights(template)
+    measured = []
+    for frame in frames:
+        found = resolved_landmarks(capture, frame)
+        if found is not None:
+            joints = joints_from_landmarks(found[2].points, weights)
+            bones = skeleton.bones
+            measured.append(np.linalg.norm(joints[bones[:, 1]] - joints[bones[:, 0]], axis=1))
+    lengths = np.array(measured).reshape(-1, len(skeleton.bones))
+    seen = np.isfinite(lengths)
+    median = np.array(
+        [
+            np.median(c[f]) if f.any() else own
+            for c, f, own in zip(lengths.T, seen.T, skeleton.lengths)
+        ]
+    )
+    spread = [
+        float(np.median(np.abs(c[f] - m))) if f.any() else None
+        for c, f, m in zip(lengths.T, seen.T, median)
+    ]
+    record = {
+        name: {"frames": int(f.sum()), "spread_m": None if d is None else round(d, 4)}
+        for name, f, d in zip(skeleton.bone_names, seen.T, spread)
+    }
+    return skeleton.with_lengths(median), record
 
 
 def keypoint_skeleton(

@@ -16,6 +16,7 @@ from data_tools.files.skeleton import read_skeleton, write_skeleton
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
+from data_tools.skeleton.keypoints import lengths_over_frames
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
 from data_tools.skeleton.rims import rim_rays
@@ -41,6 +42,9 @@ class SkeletonOptions:
     exclude: cameras left out of the fit (to score the result on them).
     hull: the hull method's starts; ``body``: the final fit of joints and radii to the
         silhouettes' rims.
+    length_frames: on a loose hull (few cameras) the keypoints method makes each bone as long
+        as the median of its lengths in the keypoints of this many frames from the fitted one
+        (default 30, a second at 30 frames per second), instead of fitting the rims.
     """
 
     method: str = "keypoints"
@@ -49,10 +53,13 @@ class SkeletonOptions:
     exclude: tuple[str, ...] = ()
     hull: HullFitOptions = field(default_factory=HullFitOptions)
     body: BodyFitOptions = field(default_factory=BodyFitOptions)
+    length_frames: int = 30
 
     def __post_init__(self):
         if self.method not in METHODS:
             raise CaptureError(f"method {self.method!r}: expected one of {', '.join(METHODS)}")
+        if not 1 <= self.length_frames <= 10_000:
+            raise CaptureError(f"length_frames {self.length_frames!r}: expected 1 to 10000")
 
 
 def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> dict:
@@ -64,10 +71,13 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         raise CaptureError(f"{target}: exists (--force replaces it)")
     capture = load_capture(root, with_skeleton=False)
     views = _fit_views(frame_views(capture, options.frame), options.exclude)
+    used = capture.without(options.exclude)
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
-    fitted = _fitted(views, mesh, edge, rays, options)
+    at = capture.frames.index(views.frame)
+    window = list(capture.frames[at : at + options.length_frames])
+    fitted = _fitted(views, mesh, edge, rays, replace(options, frame=views.frame), (used, window))
     if options.method == "keypoints" and fitted[3]["refined"] is not None:
         fitted = _against_the_hull_method(fitted, views, mesh, edge, rays, options)
     start, skeleton, radii, record = fitted
@@ -88,10 +98,22 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     return record
 
 
-def _fitted(views: FrameViews, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOptions):
+def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOptions, frames):
     """The method's start, its skeleton fitted to the rims and checked on the hull (of edge
-    ``edge`` metres), the skeleton's radii and what was measured."""
-    start, start_radii, record = _start(views, mesh, rays, options)
+    ``edge`` metres), the skeleton's radii and what was measured; ``frames``: the capture
+    without the cameras left out and the frames whose keypoints the keypoints method reads.
+    On a loose hull the keypoints method keeps the keypoints' joints, each bone as long as
+    they make it over those frames: the rims of a few views moved joints up to 11-14 cm from
+    the detector's on both real recordings, and a camera held out sees the detector's
+    (uu, cam2: 5.0 px against 2.3, docs/tracking.md)."""
+    start, start_radii, record = _start(views, mesh, rays, options, frames)
+    if options.method == "keypoints":
+        ratio = hull_to_body(mesh, start, start_radii)
+        if ratio >= LOOSE_HULL:
+            template = template_body(options.template)[0]
+            skeleton, lengths = lengths_over_frames(start, *frames, template)
+            checked = {"hull_to_body": round(ratio, 3), "arms_started_again": [], "refined": None}
+            return start, skeleton, start_radii, record | checked | {"lengths": lengths}
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
     body = start_radii * _stature(skeleton) / _stature(start)
     skeleton, radii, checked = _checked_on_hull(
@@ -111,7 +133,7 @@ WHOLE_BODY_TIE = 1.1
 def _against_the_hull_method(fitted: tuple, views, mesh, edge, rays, options: SkeletonOptions):
     """The keypoints method's ``fitted`` (start, skeleton, radii, record), or the hull
     method's where it explains the tight hull clearly better (:data:`WHOLE_BODY_TIE`)."""
-    other = _fitted(views, mesh, edge, rays, replace(options, method="hull"))
+    other = _fitted(views, mesh, edge, rays, replace(options, method="hull"), None)
     ours, theirs = (_last_residual(f[3]) for f in (fitted, other))
     taken = theirs * WHOLE_BODY_TIE < ours
     compared = {"taken": taken, "rms_m": theirs, "keypoints_rms_m": ours}
@@ -162,19 +184,19 @@ def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:
     return FrameViews(views.frame, cameras, [views.images[i] for i in keep], masks)
 
 
-def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions):
+def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions, frames):
     """The skeleton the body fit starts from, its radii and what the method measured (the
     hull method compares its fits by how well they explain the rim ``rays``)."""
     template, radii = template_body(options.template)
     if options.method == "keypoints":
-        from data_tools.skeleton.keypoints import detect_views, keypoint_skeleton
+        from data_tools.skeleton.keypoints import keypoint_skeleton, stored_detections
 
         if not _is_human(template):
             raise CaptureError(
                 f"--template {options.template}: the keypoints method needs mvcap's 16 human "
                 f"joints ({', '.join(NAMES)}); use --method hull for other skeletons"
             )
-        detections = detect_views(views.images)
+        detections = stored_detections(*frames)
         skeleton, result = keypoint_skeleton(
             views.cameras, detections, template=template, masks=views.masks
         )

@@ -17,12 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_tools.capture.load import Capture
-from data_tools.detect.landmarks import MIRROR, joint_confidence, joints_from_landmarks
-from data_tools.errors import CaptureError
+from data_tools.detect.landmarks import joint_confidence, joints_from_landmarks
 from data_tools.files.digest import file_digest
-from data_tools.files.keypoints import keypoints_path, read_keypoints
+from data_tools.files.keypoints import keypoints_path
+from data_tools.keypoints.views import resolved_landmarks, stored_landmarks
 from data_tools.track.settings import TrackSettings
-from recon.triangulation import Triangulated, TriangulationOptions, triangulate
 from tracking.human import NAMES
 from tracking.keypoints import KeypointFrame, KeypointViews, Markers, place_markers
 from tracking.skeleton import Skeleton
@@ -94,11 +93,11 @@ def tracked_keypoints(
     columns = [NAMES.index(n) for n in TRACKED]
     detected = {}
     for frame in frames:
-        found = _frame_landmarks(capture, frame) if frame in present else None
+        found = stored_landmarks(capture, frame) if frame in present else None
         if found is None:
             detected[frame] = None
             continue
-        uv, confidence = found
+        uv, confidence, _ = found
         pixels = joints_from_landmarks(uv)[:, columns]
         xy = np.stack([_normalised(cam, p) for cam, p in zip(cameras, pixels)])
         detected[frame] = KeypointFrame(xy, joint_confidence(confidence)[:, columns])
@@ -117,39 +116,6 @@ def tracked_keypoints(
     )
     names = tuple(c.name for c in cameras)
     return TrackedKeypoints(markers, views, names, detected), ""
-
-
-def resolved_landmarks(
-    capture: Capture, frame: str
-) -> tuple[np.ndarray, np.ndarray, Triangulated] | None:
-    """The landmarks of ``frame`` in the capture's cameras with each view's left and right
-    resolved against the others, ``(V, L, 2)`` pixels and ``(V, L)`` confidences, and their
-    triangulation (confidence-weighted, robust: :func:`recon.triangulation.triangulate`);
-    ``None`` where a camera has no stored entry."""
-    found = _frame_landmarks(capture, frame)
-    if found is None:
-        return None
-    uv, confidence = found
-    result = triangulate(list(capture.cameras), uv, confidence, TriangulationOptions(), MIRROR)
-    uv = np.where(result.swapped[:, None, None], uv[:, MIRROR], uv)
-    confidence = np.where(result.swapped[:, None], confidence[:, MIRROR], confidence)
-    return uv, confidence, result
-
-
-def _frame_landmarks(capture: Capture, frame: str) -> tuple[np.ndarray, np.ndarray] | None:
-    """``(V, L, 2)`` pixels and ``(V, L)`` confidences of the capture's cameras at ``frame``;
-    ``None`` where a camera has no entry (the keypoints step has not seen it)."""
-    path = keypoints_path(capture.root, frame)
-    try:
-        cameras = read_keypoints(path)
-    except CaptureError:
-        return None
-    if any(name not in cameras for name in capture.camera_names):
-        return None
-    found = [cameras[name] for name in capture.camera_names]
-    if len({len(f.confidence) for f in found}) != 1:
-        return None
-    return np.stack([f.uv for f in found]), np.stack([f.confidence for f in found])
 
 
 def _other_side(name: str) -> str:
