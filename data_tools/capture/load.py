@@ -20,6 +20,9 @@ from recon.errors import CalibrationError
 from tracking.skeleton import Skeleton
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+# CAP/ingest/<frame>.json: how `mvcap ingest` made a frame; <frame>.pending while it writes it
+INGEST_RECORDS = "ingest"
+PENDING = ".pending"
 _FRAME_RE = re.compile(r"^(\d+)$")
 _MAX_LISTED = 8
 
@@ -36,6 +39,8 @@ class Capture:
         skeleton: the skeleton at the first frame, or ``None`` without ``skeleton.json``.
         declared_fps: frame numbers per second from ``capture.json``, ``None`` without one
             (:mod:`data_tools.capture.timing`); :attr:`fps` gives the rate to use.
+        pending: frames left out because `mvcap ingest` is writing them, or was killed while
+            it did (``CAP/ingest/<frame>.pending``).
     """
 
     root: Path
@@ -46,6 +51,7 @@ class Capture:
     image_paths: dict[str, dict[str, Path]]
     mask_paths: dict[str, dict[str, Path]] | None
     declared_fps: float | None = None
+    pending: tuple[str, ...] = ()
 
     @property
     def fps(self) -> float:
@@ -108,22 +114,24 @@ class Capture:
             )
 
 
-def load_capture(root: Path, with_skeleton: bool = True) -> Capture:
+def load_capture(root: Path, with_skeleton: bool = True, images_only: bool = False) -> Capture:
     """Load and validate a capture directory, failing with one line that names the file;
     without ``with_skeleton`` its skeleton.json is not read (``mvcap skeleton --force``
-    replaces one that may be broken)."""
+    replaces one that may be broken). The frames `mvcap ingest` has not finished writing are
+    left out; ``images_only`` keeps them and reads no masks (for making masks anew)."""
     root = Path(root)
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
-    image_paths = _frame_files(root / "images", required=True)
+    pending = () if images_only else pending_frames(root)
+    image_paths = _frame_files(root / "images", required=True, leave_out=frozenset(pending))
     sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
     cameras, source = load_calibration(root, sizes)
     names = [cam.name for cam in cameras]
     _match_folders(root / "images", names, image_paths)
     frames = _common_frames(root / "images", image_paths)
     mask_paths = None
-    if (root / "masks").is_dir():
-        mask_paths = _frame_files(root / "masks", required=False)
+    if (root / "masks").is_dir() and not images_only:
+        mask_paths = _frame_files(root / "masks", required=False, leave_out=frozenset(pending))
         _match_folders(root / "masks", names, mask_paths)
         _require_frames(root / "masks", mask_paths, frames)
     for cam in cameras:
@@ -133,8 +141,23 @@ def load_capture(root: Path, with_skeleton: bool = True) -> Capture:
     skeleton = read_skeleton(path) if with_skeleton and path.exists() else None
     fps = read_fps(root)
     return Capture(
-        root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths, fps
+        root,
+        tuple(cameras),
+        tuple(frames),
+        source,
+        skeleton,
+        image_paths,
+        mask_paths,
+        fps,
+        tuple(sorted(pending, key=int)),
     )
+
+
+def pending_frames(root: Path) -> tuple[str, ...]:
+    """Frames whose files `mvcap ingest` is writing, or was writing when it was killed."""
+    folder = Path(root) / INGEST_RECORDS
+    names = [p.name[: -len(PENDING)] for p in folder.glob(f"*{PENDING}")] if folder.is_dir() else []
+    return tuple(name for name in names if _FRAME_RE.match(name))
 
 
 def load_calibration(
@@ -159,7 +182,9 @@ def load_calibration(
     )
 
 
-def _frame_files(folder: Path, required: bool) -> dict[str, dict[str, Path]]:
+def _frame_files(
+    folder: Path, required: bool, leave_out: frozenset = frozenset()
+) -> dict[str, dict[str, Path]]:
     if not folder.is_dir():
         raise CaptureError(
             f"{folder}: folder not found (expected {folder.name}/<camera>/<frame>.png)"
@@ -168,6 +193,8 @@ def _frame_files(folder: Path, required: bool) -> dict[str, dict[str, Path]]:
     for cam_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
         files = {}
         for path in sorted(cam_dir.iterdir()):
+            if path.stem in leave_out:
+                continue
             if path.suffix.lower() in IMAGE_SUFFIXES and _FRAME_RE.match(path.stem):
                 if path.stem in files:
                     raise CaptureError(f"{path}: frame {path.stem} exists in two formats")

@@ -24,6 +24,11 @@ def capture_summary(capture: Capture) -> str:
         f"frame rate   {_rate(capture)}",
         f"masks        {'yes' if capture.has_masks else 'no (run mvcap ingest)'}",
     ]
+    if capture.pending:
+        lines.append(
+            f"left out     {len(capture.pending)} frame(s) `mvcap ingest` has not finished "
+            f"({_names(list(capture.pending))}): run it again"
+        )
     sk = capture.skeleton
     if sk is None:
         lines.append("skeleton     none (skeleton.json missing: tracking needs one)")

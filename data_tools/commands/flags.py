@@ -28,6 +28,11 @@ FLAG_OF_FIELD = {
     "max_iteration": "--max-iterations",
     "complete_within": "--complete-within",
     "wrong_beyond": "--wrong-beyond",
+    "threshold": "--threshold",
+    "shadow_min": "--shadow-min",
+    "start": "--start",
+    "stop": "--stop",
+    "stride": "--stride",
 }
 
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from data_tools.errors import CaptureError
-
 HELP = "decode videos/ into images/ and make masks/"
 
 
@@ -18,8 +16,10 @@ def add_parser(subparsers) -> None:
         help=HELP,
         description="Decode CAPTURE/videos/<cam>.* into images/<cam>/<frame>.png (frame = "
         "capture frame number) and make masks/ by background subtraction against "
-        "background/<cam>.png or a background video. Existing files are kept, so an "
-        "interrupted ingest resumes. Without videos/, makes masks for the existing images.",
+        "background/<cam>.png or a background video. CAPTURE/ingest/<frame>.json records how "
+        "each frame was made: a rerun keeps the frames made as it would make them (so an "
+        "interrupted ingest resumes), makes the others again, and refuses to replace files it "
+        "did not write unless --force. Without videos/, makes masks for the existing images.",
     )
     p.add_argument("capture", type=Path, help="capture directory")
     p.add_argument("--start", type=int, default=0, help="first capture frame (default 0)")
@@ -57,24 +57,24 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.commands.flags import named_by_flags
     from data_tools.ingest.frames import IngestOptions, ingest
     from data_tools.ingest.masks import MaskOptions
     from data_tools.ingest.sources import parse_offsets
 
-    if args.stride < 1 or args.start < 0:
-        raise CaptureError("--stride must be >= 1 and --start >= 0")
-    masks = MaskOptions(
-        threshold=args.threshold, shadow_min=args.shadow_min, fill_holes=not args.no_fill_holes
-    )
-    options = IngestOptions(
-        args.start,
-        args.stop,
-        args.stride,
-        parse_offsets(args.offsets),
-        masks,
-        not args.no_consistency,
-        args.force,
-        args.masks,
-    )
+    with named_by_flags():
+        masks = MaskOptions(
+            threshold=args.threshold, shadow_min=args.shadow_min, fill_holes=not args.no_fill_holes
+        )
+        options = IngestOptions(
+            args.start,
+            args.stop,
+            args.stride,
+            parse_offsets(args.offsets),
+            masks,
+            not args.no_consistency,
+            args.force,
+            args.masks,
+        )
     ingest(args.capture, options, log=(lambda _: None) if args.quiet else print)
     return 0

@@ -1,10 +1,14 @@
-"""SHA-256 digests of files and of JSON-able values: what provenance records compare."""
+"""SHA-256 digests of files, of JSON-able values and of cameras: what provenance records
+compare."""
 
 from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from pathlib import Path
+
+from recon.camera import Camera
 
 
 def file_digest(path: Path) -> str:
@@ -29,3 +33,18 @@ def folder_digests(folder: Path, names: tuple[str, ...]) -> dict[str, str] | Non
         return {name: file_digest(Path(folder) / name) for name in names}
     except OSError:
         return None
+
+
+def calibration_digest(cameras: Sequence[Camera]) -> str:
+    """Hex SHA-256 of the cameras' parameters (exact floats), in the order given."""
+    return value_digest(
+        [
+            [
+                cam.name,
+                cam.width,
+                cam.height,
+                *(a.tolist() for a in (cam.K, cam.dist, cam.R, cam.t)),
+            ]
+            for cam in cameras
+        ]
+    )

@@ -12,6 +12,7 @@ not name are kept as they are (later versions may add some).
     recon.json                             :class:`ReconRecord`
     meshes/<frame>.json                    :class:`FrameRecord`
     methods/<name>/provenance.json         :class:`Provenance`
+    CAPTURE/ingest/<frame>.json            :class:`IngestRecord`
     ground_truth/scene.json                :class:`SceneFile`
 
 skeleton.json, a user's input with its own messages, is checked by :mod:`.skeleton`; the options
@@ -23,7 +24,14 @@ from __future__ import annotations
 from pathlib import PurePosixPath
 from typing import Annotated, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+)
 from pydantic import model_validator as _model_validator
 
 from data_tools.errors import CaptureError
@@ -36,6 +44,19 @@ Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Digest = Annotated[str, Field(strict=True, pattern=r"^[0-9a-f]{64}$")]
 Point = tuple[Number, Number, Number]
 M = TypeVar("M", bound=BaseModel)
+
+
+def _distinct(key: str, frames: list[str]) -> list[str]:
+    """Refuse a frame id listed twice: a frame scored or kept twice hides another."""
+    seen = set()
+    for frame in frames:
+        if frame in seen:
+            raise ValueError(f"{key}: frame {frame} is listed twice")
+        seen.add(frame)
+    return frames
+
+
+FrameIds = Annotated[list[FrameId], AfterValidator(lambda frames: _distinct("frames", frames))]
 
 
 class _Schema(BaseModel):
@@ -65,6 +86,7 @@ class TrackFile(_Schema):
 
     @_model_validator(mode="after")
     def _consistent(self):
+        _distinct("frames", [frame.frame for frame in self.frames])
         count = len(self.joints)
         if len(self.parents) != count:
             raise ValueError(f"{len(self.parents)} parents for {count} joints")
@@ -88,7 +110,7 @@ class Summary(_Schema):
 
 
 class JointErrors(_Schema):
-    frames: list[FrameId]
+    frames: FrameIds
     joints: list[Text]
     mean_cm: list[Number]
     per_joint_cm: list[list[Number]]
@@ -106,7 +128,7 @@ class JointErrors(_Schema):
 class EvalTrack(_Schema):
     path: Text
     method: Text | None = None
-    frames: list[FrameId]
+    frames: FrameIds
     seconds: dict[FrameId, Number]
     status: dict[FrameId, Text] = {}
     errors: JointErrors | None = None
@@ -138,7 +160,7 @@ class EvalOptions(_Schema):
 
 
 class EvalFile(_Schema):
-    frames: list[FrameId]
+    frames: FrameIds
     scene: dict[Text, list[FrameId]]
     tracks: dict[Text, EvalTrack]
     reconstruction: list[FrameScores]
@@ -155,6 +177,7 @@ class RunState(_Schema):
     capture: Text | None = None
     track_inputs: Digest | None = None
     track_outputs: dict[Text, Digest] | None = None
+    meshes_before: dict[FrameId, Digest] | None = None
 
 
 class ReconEntry(_Schema):
@@ -166,6 +189,11 @@ class ReconEntry(_Schema):
 
 class ReconRecord(_Schema):
     frames: list[ReconEntry]
+
+    @_model_validator(mode="after")
+    def _consistent(self):
+        _distinct("frames", [entry.frame for entry in self.frames])
+        return self
 
 
 class ProcessRecord(_Schema):
@@ -193,6 +221,16 @@ class FrameRecord(_Schema):
 class Provenance(_Schema):
     """What a folder of outputs was made from (``inputs``) and the digests of its files."""
 
+    inputs: Digest
+    outputs: dict[Text, Digest]
+
+
+class IngestRecord(_Schema):
+    """How `mvcap ingest` made a frame's files (``made``, its digest ``inputs``) and the
+    digests of the files, by path relative to the capture."""
+
+    frame: FrameId
+    made: dict[Text, object]
     inputs: Digest
     outputs: dict[Text, Digest]
 

@@ -1,29 +1,27 @@
-"""`mvcap ingest`: decode a capture's videos into frames, make masks by background subtraction."""
+"""`mvcap ingest`: decode a capture's videos into frames, make masks by background subtraction
+or person segmentation, and record how each frame was made (:mod:`.record`)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from data_tools.capture.load import IMAGE_SUFFIXES, load_calibration, load_capture
+from data_tools.capture.load import INGEST_RECORDS, load_calibration, load_capture
 from data_tools.capture.timing import CAPTURE_INFO, write_fps
 from data_tools.errors import CaptureError
+from data_tools.files import toml
 from data_tools.files.atomic import remove_temporaries
-from data_tools.files.images import read_image, write_image
-from data_tools.ingest.background import (
-    Background,
-    align_background,
-    background_from_frames,
-    background_from_plate,
-)
+from data_tools.files.digest import calibration_digest, file_digest
+from data_tools.files.images import write_image
+from data_tools.files.lock import held
 from data_tools.ingest.consistency import consistent_masks
 from data_tools.ingest.masks import MaskOptions, foreground_mask
-from data_tools.ingest.segmentation import person_mask
+from data_tools.ingest.plates import aligned_background, checked_background
+from data_tools.ingest.record import Plan, plan_frames, recorded
+from data_tools.ingest.segmentation import person_mask, segmenter
 from data_tools.ingest.sources import (
-    PLATE_SUFFIXES,
     CameraSource,
     camera_sources,
     check_in_step,
@@ -33,8 +31,8 @@ from data_tools.ingest.sources import (
 from data_tools.ingest.video import VIDEO_SUFFIXES, read_frames, video_info
 
 MASK_SOURCES = ("background", "segmentation")
-_PLATE_SAMPLES = 60  # frames of a background video for its median and noise
-_ALIGN_SAMPLES = 15  # frames of the take whose median is aligned with the plate
+LOCK = ".mvcap-ingest.lock"
+_LISTED = 8
 
 
 @dataclass(frozen=True)
@@ -60,6 +58,12 @@ class IngestOptions:
             raise CaptureError(
                 f"masks {self.masks_from!r}: expected one of {', '.join(MASK_SOURCES)}"
             )
+        if self.start < 0:
+            raise CaptureError(f"start {self.start}: must be >= 0 (a capture frame number)")
+        if self.stop is not None and self.stop <= self.start:
+            raise CaptureError(f"stop {self.stop}: must be above the first frame, {self.start}")
+        if self.stride < 1:
+            raise CaptureError(f"stride {self.stride}: must be >= 1 (every Nth frame)")
 
 
 @dataclass(frozen=True)
@@ -74,19 +78,23 @@ class CameraReport:
 def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> list[CameraReport]:
     """Decode ``videos/`` into ``images/`` (frame id = capture frame number) and make ``masks/``.
 
-    Files that exist are kept unless ``options.force``; each file is written atomically, so an
-    interrupted ingest resumes where it stopped. A capture without videos gets masks for the
-    images it has.
+    A frame is kept while its record says it was made as it would be now (:mod:`.record`);
+    each file is written atomically and the record last, so an interrupted ingest resumes
+    where it stopped. A capture without videos gets masks for the images it has.
     """
     root = Path(root)
-    for name in ("images", "masks"):
-        for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:
-            remove_temporaries(folder)
-    if (root / "videos").is_dir():
-        return _ingest_videos(root, options, log)
-    if (root / "images").is_dir():
+    if not (root / "videos").is_dir() and not (root / "images").is_dir():
+        raise CaptureError(f"{root}: nothing to ingest: no videos/ and no images/")
+    with held(root / LOCK, f"{root}: another `mvcap ingest` is writing here; wait for it"):
+        for name in ("images", "masks"):
+            for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:
+                remove_temporaries(folder)
+        remove_temporaries(root / INGEST_RECORDS)
+        if options.masks_from == "segmentation":
+            segmenter()  # the model loads, or its one line, before anything is written
+        if (root / "videos").is_dir():
+            return _ingest_videos(root, options, log)
         return _mask_images(root, options, log)
-    raise CaptureError(f"{root}: nothing to ingest: no videos/ and no images/")
 
 
 def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport]:
@@ -105,25 +113,145 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         f"ingest: {len(sources)} cameras, frames {frames.start}..{frames.stop - 1} step "
         f"{frames.step} ({len(frames)} frames)"
     )
-    _declare_rate(root, sources, log)
     if options.masks_from == "segmentation":
-        backgrounds, shifts = (None,) * len(sources), ((0.0, 0.0),) * len(sources)
+        backgrounds, shifts = (None,) * len(sources), (None,) * len(sources)
         log("ingest: masks by person segmentation (MediaPipe Pose), no background plate")
     else:
-        backgrounds, shifts = zip(*(_aligned_background(s, frames) for s in sources))
-    for source, (dx, dy) in zip(sources, shifts if backgrounds[0] is not None else ()):
-        log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
-    todo = [f for f in frames if options.force or not _done(root, cameras, f)]
-    readers = [read_frames(s.video.path, [f + s.offset for f in todo]) for s in sources]
-    for frame, decoded in zip(todo, zip(*readers)):
+        backgrounds, shifts = zip(*(aligned_background(s, frames) for s in sources))
+        for source, (dx, dy) in zip(sources, shifts):
+            log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
+    common = _masks_made(cameras, options)
+    per_camera = [
+        {"video": file_digest(s.video.path), "offset": s.offset} | _plate_made(s, shift, options)
+        for s, shift in zip(sources, shifts)
+    ]
+    wanted = {
+        f"{f:06d}": common
+        | {
+            "cameras": {
+                s.name: c | {"video_frame": f + s.offset} for s, c in zip(sources, per_camera)
+            }
+        }
+        for f in frames
+    }
+    names = [cam.name for cam in cameras]
+
+    def outputs(frame: str) -> list[str]:
+        return [f"{kind}/{cam}/{frame}.png" for kind in ("images", "masks") for cam in names]
+
+    plan = plan_frames(root, wanted, outputs, options.force)
+    _declare_rate(root, sources, log)
+    readers = [read_frames(s.video.path, [int(f) + s.offset for f in plan.todo]) for s in sources]
+    empty = []
+    for frame, decoded in zip(plan.todo, zip(*readers)):
         images = [image for _, image in decoded]
-        _write_frame(root, cameras, f"{frame:06d}", images, backgrounds, options, True)
-    log(f"ingest: {len(todo)} frames written, {len(frames) - len(todo)} already there")
+        masks = _frame_masks(cameras, images, backgrounds, options)
+        with recorded(root, frame, wanted[frame], outputs(frame)):
+            for cam, image, mask in zip(names, images, masks):
+                write_image(root / "images" / cam / f"{frame}.png", image)
+                empty += _write_mask(root, cam, frame, mask)
+    _say_done(log, plan, empty, "")
     noise = [float(np.median(b.noise)) if b is not None else 0.0 for b in backgrounds]
     return [
-        CameraReport(s.name, len(todo), len(frames) - len(todo), tuple(shift), n)
+        CameraReport(
+            s.name, len(plan.todo), plan.kept, tuple(shift if shift is not None else (0.0, 0.0)), n
+        )
         for s, shift, n in zip(sources, shifts, noise)
     ]
+
+
+def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
+    """Masks for a capture that already has images/ (and background plates)."""
+    capture = load_capture(root, images_only=True)
+    cameras = list(capture.cameras)
+    backgrounds = [None] * len(cameras)
+    plates = [{}] * len(cameras)
+    for i, cam in enumerate(cameras if options.masks_from == "background" else ()):
+        path = find_background(root, cam.name)
+        backgrounds[i] = checked_background(cam.name, path, cam.width, cam.height)
+        plates[i] = {"background": file_digest(path)}
+    common = _masks_made(cameras, options)
+    wanted = {
+        frame: common
+        | {
+            "cameras": {
+                cam.name: {"image": file_digest(capture.image_paths[cam.name][frame])} | plate
+                for cam, plate in zip(cameras, plates)
+            }
+        }
+        for frame in capture.frames
+    }
+
+    def outputs(frame: str) -> list[str]:
+        return [f"masks/{cam.name}/{frame}.png" for cam in cameras]
+
+    plan = plan_frames(root, wanted, outputs, options.force)
+    empty = []
+    for frame in plan.todo:
+        images = [capture.image(cam.name, frame) for cam in cameras]
+        masks = _frame_masks(cameras, images, backgrounds, options)
+        with recorded(root, frame, wanted[frame], outputs(frame)):
+            for cam, mask in zip(cameras, masks):
+                empty += _write_mask(root, cam.name, frame, mask)
+    _say_done(log, plan, empty, "masks of ")
+    return [
+        CameraReport(
+            cam.name,
+            len(plan.todo),
+            plan.kept,
+            (0.0, 0.0),
+            float(np.median(b.noise)) if b is not None else 0.0,
+        )
+        for cam, b in zip(cameras, backgrounds)
+    ]
+
+
+def _masks_made(cameras, options: IngestOptions) -> dict:
+    """What every frame's masks depend on beside the cameras' own inputs."""
+    return {
+        "masks": {
+            "method": options.masks_from,
+            "options": toml.to_dict(options.masks),
+            "consistency": options.consistency,
+        },
+        "calibration": calibration_digest(cameras),
+    }
+
+
+def _plate_made(source: CameraSource, shift, options: IngestOptions) -> dict:
+    if options.masks_from != "background":
+        return {}
+    return {"background": file_digest(source.background), "plate_shift": [float(v) for v in shift]}
+
+
+def _frame_masks(cameras, images, backgrounds, options: IngestOptions) -> list[np.ndarray]:
+    """Masks of one frame in every camera, made consistent across views."""
+    if options.masks_from == "segmentation":
+        masks = [person_mask(image, options.masks) for image in images]
+    else:
+        masks = [foreground_mask(im, bg, options.masks) for im, bg in zip(images, backgrounds)]
+    return consistent_masks(cameras, masks) if options.consistency else masks
+
+
+def _write_mask(root: Path, camera: str, frame: str, mask: np.ndarray) -> list[str]:
+    """Write the mask; ``["cam frame"]`` when it holds no foreground, else ``[]``."""
+    write_image(root / "masks" / camera / f"{frame}.png", mask.astype(np.uint8) * 255)
+    return [] if mask.any() else [f"{camera} {frame}"]
+
+
+def _say_done(log, plan: Plan, empty: list[str], what: str) -> None:
+    log(f"ingest: {what}{len(plan.todo)} frames written, {plan.kept} already there")
+    if plan.remade:
+        why = next(iter(plan.remade.values()))
+        log(f"ingest: {len(plan.remade)} of them made again: {why}")
+    if empty:
+        listed = ", ".join(empty[:_LISTED]) + (
+            f", ... ({len(empty)} in all)" if len(empty) > _LISTED else ""
+        )
+        log(
+            f"ingest: {len(empty)} mask(s) with no foreground (recon leaves that camera out of "
+            f"its frame; check the plate or --threshold): {listed}"
+        )
 
 
 def _declare_rate(root: Path, sources: list[CameraSource], log) -> None:
@@ -139,89 +267,6 @@ def _declare_rate(root: Path, sources: list[CameraSource], log) -> None:
         log(f"ingest: the videos' frame rates differ ({listed}): {fps:g} fps declared")
     write_fps(root, fps)
     log(f"ingest: {fps:g} frames per second ({root / CAPTURE_INFO})")
-
-
-def _aligned_background(source: CameraSource, frames: range) -> tuple[Background, np.ndarray]:
-    """The camera's background model, shifted onto the take (see :func:`align_background`)."""
-    background = load_background(source.name, source.background)
-    video = source.video
-    _check_background(source.background, background, source.name, video.width, video.height)
-    picks = np.rint(np.linspace(frames.start, frames.stop - 1, min(_ALIGN_SAMPLES, len(frames))))
-    take = [f for _, f in read_frames(video.path, picks.astype(int) + source.offset)]
-    return align_background(background, np.stack(take))
-
-
-def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
-    """Masks for a capture that already has images/ and background plates."""
-    capture = load_capture(root)
-    cameras = list(capture.cameras)
-    backgrounds = [None] * len(cameras)
-    for i, cam in enumerate(cameras if options.masks_from == "background" else ()):
-        path = find_background(root, cam.name)
-        backgrounds[i] = load_background(cam.name, path)
-        _check_background(path, backgrounds[i], cam.name, cam.width, cam.height)
-    todo = [f for f in capture.frames if options.force or not _done(root, cameras, int(f))]
-    for frame in todo:
-        images = [capture.image(cam.name, frame) for cam in cameras]
-        _write_frame(root, cameras, frame, images, backgrounds, options, False)
-    log(f"ingest: masks of {len(todo)} frames written, {len(capture.frames) - len(todo)} there")
-    return [
-        CameraReport(
-            cam.name,
-            len(todo),
-            len(capture.frames) - len(todo),
-            (0.0, 0.0),
-            float(np.median(b.noise)) if b is not None else 0.0,
-        )
-        for cam, b in zip(cameras, backgrounds)
-    ]
-
-
-def _write_frame(root, cameras, frame: str, images, backgrounds, options, with_images) -> None:
-    """Masks of one frame in every camera, made consistent across views, then the files."""
-    if options.masks_from == "segmentation":
-        masks = [person_mask(image, options.masks) for image in images]
-    else:
-        masks = [foreground_mask(im, bg, options.masks) for im, bg in zip(images, backgrounds)]
-    if options.consistency:
-        masks = consistent_masks(cameras, masks)
-    for cam, image, mask in zip(cameras, images, masks):
-        if with_images:
-            write_image(root / "images" / cam.name / f"{frame}.png", image)
-        write_image(root / "masks" / cam.name / f"{frame}.png", mask.astype(np.uint8) * 255)
-
-
-def load_background(camera: str, path: Path | None) -> Background:
-    """The background model of ``camera`` from a plate image or a background video."""
-    if path is None:
-        raise CaptureError(
-            f"camera {camera!r}: no background/{camera}.png or background video: masks need "
-            "one (or put your own masks in masks/)"
-        )
-    if path.suffix.lower() in PLATE_SUFFIXES:
-        plate = read_image(path, what="unreadable background plate")
-        return background_from_plate(cv2.cvtColor(plate, cv2.COLOR_BGR2RGB))
-    n = video_info(path).n_frames
-    picks = np.unique(np.linspace(0, n - 1, min(n, _PLATE_SAMPLES)).astype(int))
-    return background_from_frames(np.stack([f for _, f in read_frames(path, picks)]))
-
-
-def _check_background(path: Path, background: Background, camera: str, width, height) -> None:
-    h, w = background.plate.shape[:2]
-    if (w, h) != (width, height):
-        raise CaptureError(
-            f"{path}: background is {w}x{h} but camera {camera!r} is {width}x{height}"
-        )
-
-
-def _done(root: Path, cameras, frame: int) -> bool:
-    """Every camera has the frame's image and mask (each file is written whole or not at all)."""
-    name = f"{frame:06d}"
-    return all(
-        (root / "masks" / cam.name / f"{name}.png").exists()
-        and any((root / "images" / cam.name / f"{name}{s}").exists() for s in IMAGE_SUFFIXES)
-        for cam in cameras
-    )
 
 
 def _video_sizes(root: Path) -> dict[str, tuple[int, int]]:

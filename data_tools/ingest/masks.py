@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from data_tools.errors import CaptureError
 from data_tools.ingest.background import Background
 
 
@@ -35,6 +36,22 @@ class MaskOptions:
     misalignment: float = 0.1
     keep_ratio: float = 0.1
     fill_holes: bool = True
+
+    def __post_init__(self):
+        for name, low, high, unit in _RANGES:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not low <= value <= high:
+                raise CaptureError(f"{name} {value!r}: expected {unit} from {low:g} to {high:g}")
+
+
+# (field, lowest, highest, what it is): every number of the options, finite and in range (a
+# threshold under half a standard deviation takes the noise for the subject)
+_RANGES = (
+    ("threshold", 0.5, 100.0, "noise standard deviations"),
+    ("shadow_min", 0.0, 1.0, "a brightness ratio"),
+    ("misalignment", 0.0, 10.0, "pixels"),
+    ("keep_ratio", 0.0, 1.0, "a share of the largest component"),
+)
 
 
 def foreground_mask(

@@ -16,11 +16,12 @@ PROBABILITY = 0.5
 
 
 @cache
-def _segmenter() -> PersonSegmenter:
+def segmenter() -> PersonSegmenter:
+    """The model, loaded once (its one-line error when the pose extra is missing)."""
     return PersonSegmenter()
 
 
 def person_mask(image: np.ndarray, options: MaskOptions | None = None) -> np.ndarray:
     """``(H, W) bool``: where the model puts a person with probability over one half, in an
     ``(H, W, 3) uint8`` RGB image, cleaned up."""
-    return clean_mask(_segmenter().probability(image) > PROBABILITY, options or MaskOptions())
+    return clean_mask(segmenter().probability(image) > PROBABILITY, options or MaskOptions())

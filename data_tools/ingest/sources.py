@@ -32,9 +32,12 @@ def camera_sources(root: Path, names: list[str], offsets: dict[str, int]) -> lis
         path = find_video(root / "videos", name)
         if path is None:
             raise CaptureError(f"{root / 'videos'}: no video for calibrated camera {name!r}")
-        sources.append(
-            CameraSource(name, video_info(path), find_background(root, name), offsets.get(name, 0))
-        )
+        info, offset = video_info(path), offsets.get(name, 0)
+        if abs(offset) >= max(info.n_frames, 1):
+            raise CaptureError(
+                f"--offsets {name}={offset}: beyond the {info.n_frames} frames of {path}"
+            )
+        sources.append(CameraSource(name, info, find_background(root, name), offset))
     return sources
 
 
@@ -51,43 +54,63 @@ def check_in_step(sources: list[CameraSource], stop: int | None) -> None:
     end = stop if stop is not None else max(s.video.n_frames - s.offset for s in sources)
     for source, first, what in _losses(sources):
         if first is None or first - source.offset < end:
-            _out_of_step(source, first, what)
+            raise CaptureError(f"{source.video.path}: camera {source.name!r}: {what}")
 
 
 def _losses(sources: list[CameraSource]):
-    """``(source, first video frame not to trust or None where unknown, what)`` per loss; a
-    camera's shortfall is only reported where no loss was located."""
+    """``(source, first video frame not to trust or None where unknown, the refusal's words)``
+    per loss; a camera's shortfall is only reported where no loss was located."""
     located = set()
     for source in sources:
         video = source.video
         if video.gap is not None:
             first, lost = video.gap
             located.add(source.name)
-            yield source, first - 1, f"{lost} frame(s) are missing before video frame {first}"
+            what = f"{lost} frame(s) are missing before video frame {first}"
+            yield source, first - 1, _shifted(what, source, first - 1)
         avi = video.path.suffix.lower() == ".avi"
         damaged = damaged_frames(video.path) if avi else None
         if damaged:
             span = f"{damaged[0]}-{damaged[-1]}" if len(damaged) > 1 else str(damaged[0])
             what = f"video frame(s) {span} are damaged (not where the AVI index puts them)"
             located.add(source.name)
-            yield source, damaged[0] - 1, what
+            yield source, damaged[0] - 1, _shifted(what, source, damaged[0] - 1)
     listed = [s for s in sources if s.video.declared > 0]
-    usual = min((s.video.declared - s.video.n_frames for s in listed), default=0)
-    for source in (s for s in listed if s.name not in located):
-        video = source.video
-        short = video.declared - video.n_frames - usual
-        if short > 0:
-            where = None if video.path.suffix.lower() == ".avi" else video.n_frames
-            what = (
-                f"{short} of the {video.declared} frames its container lists do not decode "
-                "(the other cameras' videos decode all of theirs)"
+    short = {s.name: s.video.declared - s.video.n_frames for s in listed}
+    usual = _usual(list(short.values()))
+    counts = ", ".join(f"{s.name} {s.video.n_frames} of {s.video.declared}" for s in listed)
+    for source in (s for s in listed if s.name not in located and short[s.name] != usual):
+        video, lacking = source.video, short[source.name]
+        if lacking < usual:
+            yield (
+                source,
+                None,
+                (
+                    f"its video decodes {video.n_frames} of the {video.declared} frames its "
+                    f"container lists, where the other cameras' lack {usual} ({counts}), so one "
+                    "of them may be out of step: re-export the videos alike (with one encoder)"
+                ),
             )
-            yield source, where, what
+            continue
+        where = None if video.path.suffix.lower() == ".avi" else video.n_frames
+        beyond = f" beyond the {usual} the other cameras' videos lack too" if usual else ""
+        what = (
+            f"{lacking - usual} of the {video.declared} frames its container lists do not "
+            f"decode{beyond} ({counts})"
+        )
+        yield source, where, _shifted(what, source, where)
 
 
-def _out_of_step(source: CameraSource, first: int | None, what: str) -> None:
-    """The one-line refusal for ``source``, with the ``--stop`` that keeps the frames before
-    video frame ``first`` (``None``: where the damage is, is not known)."""
+def _usual(shortfalls: list[int]) -> int:
+    """The shortfall most cameras have (the smallest of the most common), 0 for none."""
+    if not shortfalls:
+        return 0
+    return min(set(shortfalls), key=lambda n: (-shortfalls.count(n), n))
+
+
+def _shifted(what: str, source: CameraSource, first: int | None) -> str:
+    """``what``, what it means, and the ``--stop`` that keeps the frames before video frame
+    ``first`` (``None``: where the damage is, is not known)."""
     if first is None:
         advice = "repair or re-export the video (where the damage is, the file does not tell)"
     else:
@@ -95,9 +118,8 @@ def _out_of_step(source: CameraSource, first: int | None, what: str) -> None:
         advice = (
             f"repair or re-export the video, or ingest only the frames before with --stop {stop}"
         )
-    raise CaptureError(
-        f"{source.video.path}: camera {source.name!r}: {what}, so its frames from there on "
-        f"cannot be matched with the other cameras': {advice}"
+    return (
+        f"{what}, so its frames from there on cannot be matched with the other cameras': {advice}"
     )
 
 
@@ -123,11 +145,14 @@ def parse_offsets(text: str | None) -> dict[str, int]:
     for item in text.split(","):
         name, _, value = item.partition("=")
         try:
-            offsets[name.strip()] = int(value)
+            offset = int(value)
         except ValueError:
             raise CaptureError(
                 f"--offsets {text!r}: expected cam=frames,... with integers"
             ) from None
+        if name.strip() in offsets:
+            raise CaptureError(f"--offsets {text!r}: camera {name.strip()!r} is named twice")
+        offsets[name.strip()] = offset
     return offsets
 
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from data_tools.errors import CaptureError
-from data_tools.files import toml
+from data_tools.files import compare, toml
 from data_tools.files.atomic import TEMPORARY, write_text
 from data_tools.files.jsonio import write_json
 from data_tools.files.schema import RunState, read_validated
@@ -75,35 +75,15 @@ def changes(out: Path, capture_root: Path | None, now: dict) -> Change:
     keys = differences(before, after)
     if not keys:
         return Change()
-    shown = ", ".join(_described(key, before, after) for key in keys[:3])
-    more = f" and {len(keys) - 3} more" if len(keys) > 3 else ""
     return Change(
-        f"was made with another configuration ({shown}{more})",
+        f"was made with another configuration ({compare.described(keys, before, after)})",
         recon=any(k.startswith("recon.") for k in keys),
     )
 
 
 def differences(earlier: dict, now: dict) -> list[str]:
     """Dotted keys whose values differ between two nested dicts of options, results-wise."""
-    flat_a, flat_b = _flatten(earlier), _flatten(now)
-    keys = sorted(set(flat_a) | set(flat_b))
-    return [k for k in keys if k not in NOT_COMPARED and flat_a.get(k, "-") != flat_b.get(k, "-")]
-
-
-def _described(key: str, earlier: dict, now: dict) -> str:
-    """``"recon.hull.voxel: 0.03 before, 0.05 now"`` (``-``: the key is absent)."""
-    before, after = _flatten(earlier).get(key, "-"), _flatten(now).get(key, "-")
-    return f"{key}: {before!r} before, {after!r} now"
-
-
-def _flatten(table: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in table.items():
-        if isinstance(value, dict):
-            flat |= _flatten(value, f"{prefix}{key}.")
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
+    return compare.differences(earlier, now, NOT_COMPARED)
 
 
 def config_tables(config: RunConfig) -> dict:

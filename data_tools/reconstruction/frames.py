@@ -16,11 +16,12 @@ from pathlib import Path
 
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
+from data_tools.files.digest import calibration_digest
 from data_tools.parallel.runner import run_frames
 from data_tools.reconstruction.files import frame_complete, write_frame
 from data_tools.reconstruction.frame import reconstruct_frame
 from data_tools.reconstruction.options import ReconOptions
-from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
+from data_tools.reconstruction.provenance import frame_inputs
 from recon.errors import ReconError
 
 

@@ -3,7 +3,7 @@
 A frame's meshes hold for the current capture and options only while these digests agree:
 
 * ``inputs``: SHA-256 over the frame's image and mask files in every camera (their bytes),
-  the calibration (:func:`calibration_digest`) and the ``[recon]`` options;
+  the calibration (:func:`~data_tools.files.digest.calibration_digest`) and the ``[recon]`` options;
 * ``calibration``: SHA-256 of every camera's name, size, K, distortion, R and t as loaded, so
   the same cameras written as COLMAP or EasyMocap files give the same digest.
 
@@ -14,28 +14,11 @@ docs/pipeline.md for the measured overhead.
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Sequence
 
 from data_tools.capture.load import Capture
 from data_tools.files import toml
-from data_tools.files.digest import file_digest, value_digest
+from data_tools.files.digest import calibration_digest, file_digest, value_digest
 from data_tools.reconstruction.options import ReconOptions
-from recon.camera import Camera
-
-
-def calibration_digest(cameras: Sequence[Camera]) -> str:
-    """Hex SHA-256 of the cameras' parameters (exact floats), in the order given."""
-    return value_digest(
-        [
-            [
-                cam.name,
-                cam.width,
-                cam.height,
-                *(a.tolist() for a in (cam.K, cam.dist, cam.R, cam.t)),
-            ]
-            for cam in cameras
-        ]
-    )
 
 
 def frame_inputs(capture: Capture, frame: str, options: ReconOptions) -> str:

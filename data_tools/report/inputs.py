@@ -12,13 +12,14 @@ from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
 from data_tools.evaluation.evaluate import DISTANCES
 from data_tools.files import toml
+from data_tools.files.digest import calibration_digest
 from data_tools.files.jsonio import read_json
 from data_tools.files.schema import EvalFile, validated
 from data_tools.files.track import Track, read_track
 from data_tools.pipeline.config import RunConfig
 from data_tools.pipeline.record import CONFIG
 from data_tools.reconstruction.files import MESHES, frame_record, mesh_frames, read_frame_records
-from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
+from data_tools.reconstruction.provenance import frame_inputs
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply
 

@@ -61,7 +61,7 @@ CASES = [
     ),
     Case(
         "ingest",
-        "ingest {cap} --quiet",
+        "ingest {cap} --force --quiet",
         ("cap/images/cam00/.000001.png.tmp{pid}", "cap/masks/cam02/.000000.png.tmp{pid}"),
     ),
     Case(
