@@ -31,7 +31,6 @@ from data_tools.ingest.sources import (
 from data_tools.ingest.video import VIDEO_SUFFIXES, read_frames, video_info
 
 MASK_SOURCES = ("background", "segmentation")
-LOCK = ".mvcap-ingest.lock"
 _LISTED = 8
 
 
@@ -85,7 +84,7 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
     root = Path(root)
     if not (root / "videos").is_dir() and not (root / "images").is_dir():
         raise CaptureError(f"{root}: nothing to ingest: no videos/ and no images/")
-    with held(root / LOCK, f"{root}: another `mvcap ingest` is writing here; wait for it"):
+    with held(root, f"{root}: another `mvcap ingest` is writing here; wait for it"):
         for name in ("images", "masks"):
             for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:
                 remove_temporaries(folder)

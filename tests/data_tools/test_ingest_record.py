@@ -192,3 +192,12 @@ def test_ingest_names_the_masks_with_no_foreground(take, capsys):
     said = _ingest(capsys, take, "--stop", "2", "--no-consistency")
     assert "ingest: 2 mask(s) with no foreground" in said
     assert "cam01 000000, cam01 000001" in said
+
+
+def test_a_second_ingest_of_the_same_capture_waits_its_turn(take, capsys):
+    from data_tools.files.lock import held
+
+    with held(take, "busy"):
+        assert main(["ingest", str(take), "--stop", "1"]) == 1
+    assert "another `mvcap ingest` is writing here" in capsys.readouterr().err
+    assert not (take / "images").exists()
