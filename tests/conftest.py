@@ -34,3 +34,19 @@ def dead_pid() -> int:
     child = subprocess.Popen([sys.executable, "-c", ""])
     child.wait()
     return child.pid
+
+
+@pytest.fixture(scope="session")
+def tracked_run(tmp_path_factory) -> tuple[Path, Path]:
+    """``(capture, OUT)``: paper-cg frames 0-1, 3 cameras at 96x72, reconstructed at 5 cm and
+    tracked (about 5 s); copy OUT before changing it."""
+    from data_tools.cli import main
+
+    root = tmp_path_factory.mktemp("tracked")
+    capture, out = root / "cap", root / "out"
+    argv = ["synth", "paper-cg", str(capture), "--frames", "0:2", "--cameras", "3"]
+    assert main([*argv, "--resolution", "96x72", "--quiet"]) == 0
+    assert (
+        main(["run", str(capture), str(out), "--voxel", "0.05", "--workers", "1", "--quiet"]) == 0
+    )
+    return capture, out

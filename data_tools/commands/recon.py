@@ -34,6 +34,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.pipeline.derived import removal_note
     from data_tools.pipeline.recon_step import FRAMES_RECORD
     from data_tools.pipeline.run import reconstruct_capture
 
@@ -49,7 +50,15 @@ def run(args) -> int:
             note = f" ({outcome.reason})" if outcome.reason else ""
             say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s{note}")
 
-    outcomes = reconstruct_capture(args.capture, args.out, args.frames, options, how, progress)
+    outcomes = reconstruct_capture(
+        args.capture,
+        args.out,
+        args.frames,
+        options,
+        how,
+        progress,
+        lambda names: print(f"recon: {removal_note(names)}"),
+    )
     skipped = [o for o in outcomes if o.status == "skipped"]
     for outcome in skipped:
         print(f"recon: skipped frame {outcome.frame}: {outcome.reason}")

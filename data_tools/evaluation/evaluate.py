@@ -30,6 +30,8 @@ from data_tools.files.atomic import streamed
 from data_tools.files.jsonio import write_json
 from data_tools.files.schema import SceneFile, read_validated
 from data_tools.files.track import read_track, read_track_record, track_from_record
+from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.outdir import locked
 from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
 from recon.mesh_io import read_ply
 
@@ -55,15 +57,17 @@ def score_run(
     if gt is not None and not gt.is_dir():
         raise CaptureError(f"--gt {gt}: not a folder (expected CAPTURE/ground_truth)")
     capture = capture or (gt.parent if gt else None)
-    if methods:
-        if capture is None:
-            raise CaptureError("--methods needs the capture: give --capture or --gt")
-        run_methods(capture, out, methods, force, say)
-    with distances_file(out) as keep:
-        result = evaluate(out, gt, methods, options, keep)
-    result["capture"] = str(capture.resolve()) if capture else None
-    write_json(out / EVAL, result)
-    write_tables(out, result)
+    if methods and capture is None:
+        raise CaptureError("--methods needs the capture: give --capture or --gt")
+    with locked(out):
+        if methods:
+            run_methods(capture, out, methods, force, say)
+        with distances_file(out) as keep:
+            result = evaluate(out, gt, methods, options, keep)
+        result["capture"] = str(capture.resolve()) if capture else None
+        write_json(out / EVAL, result)
+        write_tables(out, result)
+        made_from_meshes(out)
     return describe(result, out)
 
 

@@ -22,6 +22,8 @@ from data_tools.errors import CaptureError
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import read_json, write_json
 from data_tools.files.track import read_track
+from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.outdir import locked
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.write import FIT_RECORD
 from tracking.skeleton import Skeleton
@@ -37,6 +39,13 @@ def score_keypoints(out: Path, capture_root: Path, cameras: list[str] | None = N
     unknown = [c for c in cameras if c not in capture.camera_names]
     if unknown:
         raise CaptureError(f"--keypoints {','.join(unknown)}: no such camera in {capture.root}")
+    with locked(out):
+        lines = _scored(out, capture, cameras)
+        made_from_meshes(out)
+    return lines
+
+
+def _scored(out: Path, capture, cameras: list[str]) -> list[str]:
     track = read_track(out / "track.json")
     frames = [f for f in track.frames if f in capture.frames]
     result, lines = {"frames": len(frames), "cameras": {}}, []

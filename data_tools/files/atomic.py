@@ -65,8 +65,9 @@ def replaced_folder(out: Path, force: bool) -> Iterator[Path]:
 
     An existing non-empty ``out`` is refused unless ``force``; with ``force`` it is replaced
     only after the new one is complete, so a failed run never destroys the previous result.
+    An ``out`` that is a symbolic link is replaced where it points, the link kept.
     """
-    shown, out = Path(out), Path(os.path.abspath(out))
+    shown, out = Path(out), Path(os.path.realpath(out))
     if out.exists() and not out.is_dir():
         raise CaptureError(f"{shown}: exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not force:

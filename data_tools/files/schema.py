@@ -177,7 +177,8 @@ class RunState(_Schema):
     capture: Text | None = None
     track_inputs: Digest | None = None
     track_outputs: dict[Text, Digest] | None = None
-    meshes_before: dict[FrameId, Digest] | None = None
+    derived_from: dict[FrameId, Digest] | None = None
+    recon_running: bool | None = None
 
 
 class ReconEntry(_Schema):

@@ -10,6 +10,7 @@ from data_tools.errors import CaptureError
 from data_tools.files.jsonio import write_json
 from data_tools.files.schema import ReconRecord, read_validated
 from data_tools.pipeline.config import Execution
+from data_tools.pipeline.derived import recon_starts, settle
 from data_tools.reconstruction.frames import FrameOutcome, reconstruct_frames
 from data_tools.reconstruction.options import ReconOptions
 
@@ -24,9 +25,13 @@ def reconstruct_step(
     how: Execution,
     redo: bool = False,
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+    on_removed: Callable[[list[str]], None] = lambda names: None,
 ) -> list[FrameOutcome]:
     """Reconstruct ``frames`` not complete in OUT yet (all of them with ``redo``) and record
-    each frame's outcome; OUT must be locked and its record checked by the caller."""
+    each frame's outcome; OUT must be locked and its record checked by the caller. What was
+    made from meshes the step changed is removed (:mod:`.derived`), and ``on_removed`` told
+    its names."""
+    recon_starts(out)
     outcomes = reconstruct_frames(
         capture_root,
         out,
@@ -38,6 +43,9 @@ def reconstruct_step(
         on_outcome=on_outcome,
     )
     write_frames_record(out, outcomes)
+    removed = settle(out, recon_done=True)
+    if removed:
+        on_removed(removed)
     return outcomes
 
 

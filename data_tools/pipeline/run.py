@@ -31,6 +31,7 @@ from data_tools.files import toml
 from data_tools.files.skeleton import read_skeleton
 from data_tools.parallel.runner import check_scheduler, process_memory
 from data_tools.pipeline.config import Execution, RunConfig
+from data_tools.pipeline.derived import recon_starts, removal_note
 from data_tools.pipeline.log import RunLog
 from data_tools.pipeline.outdir import check_apart, clear_meshes, locked, restored_on_failure
 from data_tools.pipeline.recon_step import (
@@ -117,10 +118,12 @@ def reconstruct_capture(
     options: ReconOptions,
     how: Execution,
     on_outcome: Callable[[FrameOutcome, list[str]], None] = lambda outcome, frames: None,
+    on_removed: Callable[[list[str]], None] = lambda names: None,
 ) -> list[FrameOutcome]:
     """`mvcap recon`: the recon step alone. ``how.force`` redoes the frames that are complete
     and accepts other options than OUT's, after which OUT keeps only this step's frames.
-    ``on_outcome`` is called with each frame's outcome and the frames selected."""
+    ``on_outcome`` is called with each frame's outcome and the frames selected, ``on_removed``
+    with what was made from the meshes the step changed, now removed."""
     check_apart(capture_root, out)
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = select(_capture_with_masks(capture_root).frames, selection)
@@ -137,7 +140,9 @@ def reconstruct_capture(
             on_outcome(outcome, frames)
 
         begin(out, capture_root, tables, how.force, same_capture=False)
-        outcomes = reconstruct_step(capture_root, out, frames, options, how, how.force, seen)
+        outcomes = reconstruct_step(
+            capture_root, out, frames, options, how, how.force, seen, on_removed
+        )
         if all(o.status == "skipped" for o in outcomes):
             first, more = outcomes[0], len(outcomes) - 1
             extra = f" ({more} more frames skipped)" if more else ""
@@ -160,15 +165,15 @@ def track_capture(
     check_apart(capture_root, out)
     capture = load_capture(capture_root)
     skeleton = required_skeleton(capture)
-    frames = tracked_frames(meshes, capture.frames)
-    existing = existing_outputs(out)
-    if existing and not force:
-        raise CaptureError(
-            f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
-        )
     fps = settings.frame_rate(capture.fps)
-    fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps)
-    with locked(out):
+    with locked(out):  # nothing may change the meshes between their digest and their use
+        frames = tracked_frames(meshes, capture.frames)
+        existing = existing_outputs(out)
+        if existing and not force:
+            raise CaptureError(
+                f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
+            )
+        fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps)
         lines = track_step(
             out, skeleton, meshes, frames, settings, fps, fingerprint, on_frame=on_frame
         )
@@ -190,6 +195,7 @@ def begin(
     one of the configuration's. ``same_capture``: OUT made from a capture at another path is
     another configuration (`mvcap recon` lets a capture move with its OUT)."""
     if _checked(out, capture_root if same_capture else None, tables, force).recon:
+        recon_starts(out)
         clear_meshes(out)
         (out / FRAMES_RECORD).unlink(missing_ok=True)
     write_tables(out, tables)
@@ -217,7 +223,7 @@ def _reconstruct(
     out: Path, plan: Plan, options: ReconOptions, how: Execution, log: RunLog
 ) -> list[str]:
     """The recon step of a run, with a progress bar; returns its summary lines."""
-    start = time.perf_counter()
+    start, removed = time.perf_counter(), []
     with tqdm(
         total=len(plan.frames), desc="recon", unit="frame", disable=how.quiet, file=sys.stderr
     ) as bar:
@@ -227,7 +233,13 @@ def _reconstruct(
             log.frame("recon", outcome.frame, describe(outcome))
 
         outcomes = reconstruct_step(
-            plan.capture.root, out, plan.frames, options, how, on_outcome=on_outcome
+            plan.capture.root,
+            out,
+            plan.frames,
+            options,
+            how,
+            on_outcome=on_outcome,
+            on_removed=lambda names: removed.extend(names),
         )
     line = summary_line(outcomes, time.perf_counter() - start)
     log.line(line)
@@ -240,6 +252,7 @@ def _reconstruct(
         line,
         *(f"skipped      {o.frame}: {o.reason}" for o in skipped),
         *(f"cameras      {o.frame}: {o.reason}" for o in partial),
+        *([f"outputs      {removal_note(removed)}"] if removed else []),
     ]
 
 

@@ -12,7 +12,9 @@ from data_tools.files import toml
 from data_tools.files.digest import file_digest, value_digest
 from data_tools.files.skeleton import skeleton_to_dict
 from data_tools.files.track import read_track
+from data_tools.pipeline.derived import made_from_meshes
 from data_tools.pipeline.record import read_state, update_state, write_tables
+from data_tools.reconstruction.files import MESHES
 from data_tools.track.outputs import output_digests, write_outputs
 from data_tools.track.sequence import track_sequence
 from data_tools.track.settings import TrackSettings
@@ -44,6 +46,8 @@ def track_step(
     write_tables(out, {"track": toml.to_dict(settings)})
     write_outputs(out, tracker, frames, settings, fps, folder)
     update_state(out, track_inputs=fingerprint, track_outputs=output_digests(out))
+    if Path(folder).resolve() == (Path(out) / MESHES).resolve():
+        made_from_meshes(out)
     return track_summary(tracker, frames, out).splitlines()
 
 

@@ -8,6 +8,8 @@ from pathlib import Path
 import matplotlib
 
 from data_tools.files.atomic import replaced_folder
+from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.outdir import locked
 from data_tools.report.inputs import Run, load_run
 from data_tools.report.keypoint_section import keypoint_section
 from data_tools.report.options import ReportOptions
@@ -23,8 +25,15 @@ from data_tools.report.view_sections import (
 
 
 def write_report(out: Path, capture: Path | None, options: ReportOptions) -> Path:
-    """Write OUT/report/ (index.html and its PNGs), replacing an earlier report once complete."""
-    run = load_run(out, capture)
+    """Write OUT/report/ (index.html and its PNGs), replacing an earlier report once complete;
+    under OUT's lock, so that no other command changes what it shows meanwhile."""
+    with locked(out):
+        page = _written(load_run(out, capture), out, options)
+        made_from_meshes(out)
+    return page
+
+
+def _written(run: Run, out: Path, options: ReportOptions) -> Path:
     # Names (cameras, methods) are drawn as given: "$" is no mathtext delimiter here.
     with (
         matplotlib.rc_context({"text.parse_math": False}),

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -25,6 +26,8 @@ from data_tools.evaluation.measures import views_of
 from data_tools.files.atomic import temporary_path
 from data_tools.files.jsonio import read_json
 from data_tools.files.track import Track, read_track
+from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.outdir import check_recording_path, locked
 from data_tools.pipeline.record import read_state
 from data_tools.report.inputs import Run, load_run
 from data_tools.report.zncc_meshes import zncc_colours
@@ -37,10 +40,20 @@ JPEG_QUALITY = 85
 def write_recording(
     out: Path, path: Path, capture: Path | None = None, frames: str | None = None
 ) -> str:
-    """Write the recording of run ``out`` to ``path`` (atomically); returns what to print."""
+    """Write the recording of run ``out`` to ``path`` (atomically, under OUT's lock);
+    returns what to print."""
     rr = _rerun()
     out = Path(out)
-    run = load_run(out, capture or _capture_of(out))
+    capture = capture or _capture_of(out)
+    check_recording_path(Path(path), out, capture)
+    with locked(out):
+        said = _written(rr, out, Path(path), capture, frames)
+        made_from_meshes(out)
+    return said
+
+
+def _written(rr, out: Path, path: Path, capture: Path | None, frames: str | None) -> str:
+    run = load_run(out, capture)
     _add_method_tracks(run)
     shown = select(_frames_of(run), frames, "--frames")
     fps = _fps(run)
@@ -67,17 +80,23 @@ def write_recording(
             f"recording    {path} ({size:.1f} MiB, {len(shown)} frames: "
             f"{'mesh, ' if run.frames else ''}{', '.join(run.tracks) or 'no'} skeletons, "
             f"{len(run.capture.cameras) if run.capture else 0} cameras)",
-            f"open it with rerun {path}",
+            f"open it with {' '.join(viewer())} {path}",
         ]
     )
 
 
+def viewer() -> list[str]:
+    """The command that starts the Rerun viewer: ``rerun`` on PATH, else the one installed
+    beside this Python (a virtual environment's bin/), else this Python's ``-m rerun``."""
+    if shutil.which("rerun"):
+        return ["rerun"]
+    beside = shutil.which("rerun", path=str(Path(sys.executable).parent))
+    return [beside] if beside else [sys.executable, "-m", "rerun"]
+
+
 def open_viewer(path: Path) -> None:
     """Start the Rerun viewer on ``path`` (needs a display)."""
-    viewer = shutil.which("rerun")
-    if viewer is None:
-        raise CaptureError("the rerun viewer is not on PATH (pip install 'mvcap[view]')")
-    subprocess.Popen([viewer, str(path)])
+    subprocess.Popen([*viewer(), str(path)])
 
 
 def _rerun():

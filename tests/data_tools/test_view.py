@@ -8,6 +8,7 @@ import pytest
 
 from data_tools.cli import main
 from data_tools.files.track import read_track
+from data_tools.report.recording import viewer
 
 rrchunk = pytest.importorskip("rerun.chunk", reason="rerun-sdk (the view extra) writes .rrd")
 
@@ -35,7 +36,7 @@ def _rows(path) -> dict[str, list]:
 def test_view_writes_a_recording_that_reads_back(run, capsys):
     assert main(["view", str(run)]) == 0
     printed = capsys.readouterr().out
-    assert f"open it with rerun {run / 'view.rrd'}" in printed
+    assert f"open it with {' '.join(viewer())} {run / 'view.rrd'}" in printed
     rows = _rows(run / "view.rrd")
     frames = sorted(f for b in rows["/world/mesh"] for f in b.column("frame").to_pylist())
     assert frames == [0, 1, 2]
