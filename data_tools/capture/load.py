@@ -123,11 +123,19 @@ def load_capture(root: Path, with_skeleton: bool = True, images_only: bool = Fal
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
     pending = () if images_only else pending_frames(root)
-    image_paths = _frame_files(root / "images", required=True, leave_out=frozenset(pending))
-    sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
-    cameras, source = load_calibration(root, sizes)
-    names = [cam.name for cam in cameras]
-    _match_folders(root / "images", names, image_paths)
+    try:
+        image_paths = _frame_files(root / "images", required=True, leave_out=frozenset(pending))
+        sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
+        cameras, source = load_calibration(root, sizes)
+        names = [cam.name for cam in cameras]
+        _match_folders(root / "images", names, image_paths)
+    except CaptureError as exc:
+        if not pending:
+            raise
+        raise CaptureError(
+            f"{exc}; {len(pending)} frame(s) left out, which `mvcap ingest` has not finished: "
+            "run it again"
+        ) from None
     frames = _common_frames(root / "images", image_paths)
     mask_paths = None
     if (root / "masks").is_dir() and not images_only:

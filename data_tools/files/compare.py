@@ -42,7 +42,11 @@ def flatten(table: dict, prefix: str = "") -> dict:
 
 
 def _short(value) -> str:
-    """The value as Python writes it, a SHA-256 digest cut to its first 8 digits."""
+    """The value as Python writes it, numbers to 6 digits, a SHA-256 digest to its first 8."""
     if isinstance(value, str) and _DIGEST.match(value):
         return f"sha256 {value[:8]}"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list):
+        return f"[{', '.join(_short(v) for v in value)}]"
     return repr(value)

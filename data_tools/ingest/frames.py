@@ -32,6 +32,10 @@ from data_tools.ingest.video import VIDEO_SUFFIXES, read_frames, video_info
 
 MASK_SOURCES = ("background", "segmentation")
 _LISTED = 8
+_EMPTY_HINT = {
+    "background": "the subject is out of view, or check the plate and --threshold",
+    "segmentation": "the model found nobody there",
+}
 
 
 @dataclass(frozen=True)
@@ -149,7 +153,7 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
             for cam, image, mask in zip(names, images, masks):
                 write_image(root / "images" / cam / f"{frame}.png", image)
                 empty += _write_mask(root, cam, frame, mask)
-    _say_done(log, plan, empty, "")
+    _say_done(log, plan, empty, "", options.masks_from)
     noise = [float(np.median(b.noise)) if b is not None else 0.0 for b in backgrounds]
     return [
         CameraReport(
@@ -192,7 +196,7 @@ def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
         with recorded(root, frame, wanted[frame], outputs(frame)):
             for cam, mask in zip(cameras, masks):
                 empty += _write_mask(root, cam.name, frame, mask)
-    _say_done(log, plan, empty, "masks of ")
+    _say_done(log, plan, empty, "masks of ", options.masks_from)
     return [
         CameraReport(
             cam.name,
@@ -238,7 +242,7 @@ def _write_mask(root: Path, camera: str, frame: str, mask: np.ndarray) -> list[s
     return [] if mask.any() else [f"{camera} {frame}"]
 
 
-def _say_done(log, plan: Plan, empty: list[str], what: str) -> None:
+def _say_done(log, plan: Plan, empty: list[str], what: str, masks_from: str) -> None:
     log(f"ingest: {what}{len(plan.todo)} frames written, {plan.kept} already there")
     if plan.remade:
         why = next(iter(plan.remade.values()))
@@ -249,7 +253,7 @@ def _say_done(log, plan: Plan, empty: list[str], what: str) -> None:
         )
         log(
             f"ingest: {len(empty)} mask(s) with no foreground (recon leaves that camera out of "
-            f"its frame; check the plate or --threshold): {listed}"
+            f"its frame; {_EMPTY_HINT[masks_from]}): {listed}"
         )
 
 

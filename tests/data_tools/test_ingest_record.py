@@ -93,7 +93,7 @@ def test_a_rerun_without_the_offset_does_not_keep_the_shifted_camera(take, tmp_p
 def test_masks_of_another_threshold_or_method_are_made_again(take, tmp_path, capsys, monkeypatch):
     _ingest(capsys, take, "--stop", "2", "--threshold", "60")
     said = _ingest(capsys, take, "--stop", "2")
-    assert "masks.options.threshold: 60.0 before, 5.0 now" in said
+    assert "masks.options.threshold: 60 before, 5 now" in said
     assert _files(take) == _fresh(take, tmp_path, "--stop", "2")
     # A person segmenter that finds a box (MediaPipe itself is tested in test_skeleton_command).
     monkeypatch.setattr("data_tools.ingest.frames.segmenter", lambda: None)
@@ -155,20 +155,27 @@ def test_files_ingest_did_not_write_are_refused_unless_forced(take, tmp_path, ca
 def test_an_interrupted_ingest_leaves_a_capture_that_loads_and_resumes(
     take, tmp_path, capsys, monkeypatch
 ):
-    """Stopped after cam00's image of frame 1 (as a kill would): the capture loads with frame
-    0 alone and says why; the rerun makes frames 1-3 and ends with the bytes of one ingest."""
+    """Stopped inside a frame (as a kill would): with no frame finished the capture refuses in
+    one line that says why; stopped after cam00's image of frame 1 it loads with frame 0 alone
+    and says why; the rerun makes frames 1-3 and ends with the bytes of one ingest."""
     import data_tools.ingest.frames as frames
 
     write = frames.write_image
-    calls = []
+    calls, stop_at = [], [2]  # first in frame 0, at cam00's mask
 
     def stopping(path, image, **kwargs):
         calls.append(path)
-        if len(calls) == 6:  # frame 1: cam00 image written, its mask not
+        if len(calls) == stop_at[0]:
             raise KeyboardInterrupt
         write(path, image, **kwargs)
 
     monkeypatch.setattr(frames, "write_image", stopping)
+    assert main(["ingest", str(take), "--stop", "1", "--quiet"]) == 130
+    capsys.readouterr()
+    assert main(["info", str(take)]) == 1
+    assert "1 frame(s) left out, which `mvcap ingest` has not finished" in capsys.readouterr().err
+    calls.clear()
+    stop_at[0] = 6  # frame 0 made again, then in frame 1 at cam00's mask
     assert main(["ingest", str(take), "--stop", "4", "--quiet"]) == 130
     monkeypatch.setattr(frames, "write_image", write)
     assert (take / "images" / "cam00" / "000001.png").exists()
