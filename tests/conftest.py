@@ -50,3 +50,49 @@ def tracked_run(tmp_path_factory) -> tuple[Path, Path]:
         main(["run", str(capture), str(out), "--voxel", "0.05", "--workers", "1", "--quiet"]) == 0
     )
     return capture, out
+
+
+TAKE_SIZE = (96, 72)
+
+
+def _take_video(path, n_frames, seed=0, subject=True, size=TAKE_SIZE):
+    """Frame k: a yellow block whose column encodes k, on a textured grey room (MJPG)."""
+    import cv2
+    import numpy as np
+
+    room = np.random.default_rng(seed).integers(60, 120, (size[1], size[0], 3), dtype=np.uint8)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25, size)
+    for k in range(n_frames):
+        frame = room.copy()
+        if subject:
+            cv2.rectangle(frame, (6 + 9 * k, 20), (20 + 9 * k, 50), (250, 240, 30), -1)
+        writer.write(frame)
+    writer.release()
+
+
+@pytest.fixture
+def take_video():
+    """The writer of :func:`take`'s videos: ``(path, n_frames, seed=0, subject=True,
+    size=(96, 72))``."""
+    return _take_video
+
+
+@pytest.fixture
+def take(tmp_path) -> Path:
+    """A capture for `mvcap ingest`: two cameras at 96x72, 7 frames each, and their
+    empty-room videos."""
+    import numpy as np
+
+    from data_tools.synth.cameras import look_at
+    from recon.calibration import write_colmap_text
+
+    root = tmp_path / "cap"
+    (root / "videos").mkdir(parents=True)
+    (root / "background").mkdir()
+    K = np.array([[80.0, 0, 47.5], [0, 80, 35.5], [0, 0, 1]])
+    cams = [look_at(f"cam0{i}", [3 * i - 1.5, -3, 1], [0, 0, 1], K, *TAKE_SIZE) for i in range(2)]
+    write_colmap_text(cams, root / "calibration")
+    for i, cam in enumerate(cams):
+        _take_video(root / "videos" / f"{cam.name}.avi", 7, i)
+        _take_video(root / "background" / f"{cam.name}.avi", 5, i, subject=False)
+    return root

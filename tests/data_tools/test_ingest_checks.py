@@ -13,35 +13,6 @@ from data_tools.cli import main
 from data_tools.errors import CaptureError
 from data_tools.ingest.sources import CameraSource, check_in_step
 from data_tools.ingest.video import VideoInfo
-from data_tools.synth.cameras import look_at
-from recon.calibration import write_colmap_text
-
-SIZE = (64, 48)
-
-
-def _video(path, n_frames, size=SIZE):
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25, size)
-    for k in range(n_frames):
-        frame = np.full((size[1], size[0], 3), 90, np.uint8)
-        cv2.rectangle(frame, (4 + 4 * k, 10), (14 + 4 * k, 30), (250, 240, 30), -1)
-        writer.write(frame)
-    writer.release()
-
-
-@pytest.fixture
-def take(tmp_path):
-    root = tmp_path / "cap"
-    (root / "videos").mkdir(parents=True)
-    (root / "background").mkdir()
-    K = np.array([[60.0, 0, 31.5], [0, 60, 23.5], [0, 0, 1]])
-    cams = [look_at(f"cam0{i}", [3 * i - 1.5, -3, 1], [0, 0, 1], K, *SIZE) for i in range(2)]
-    write_colmap_text(cams, root / "calibration")
-    for cam in cams:
-        _video(root / "videos" / f"{cam.name}.avi", 4)
-        cv2.imwrite(
-            str(root / "background" / f"{cam.name}.png"), np.full((48, 64, 3), 90, np.uint8)
-        )
-    return root
 
 
 def _contents(root: Path) -> dict[str, bytes]:
@@ -68,21 +39,23 @@ def _refused(capsys, root, *argv) -> str:
         (["--stride", "0"], "--stride 0: must be >= 1"),
         (["--start", "-1"], "--start -1: must be >= 0"),
         (["--start", "3", "--stop", "2"], "--stop 2: must be above the first frame, 3"),
-        (["--offsets", "cam01=-99999"], "--offsets cam01=-99999: beyond the 4 frames of"),
+        (["--offsets", "cam01=-99999"], "--offsets cam01=-99999: beyond the 7 frames of"),
     ],
 )
 def test_numbers_out_of_range_are_one_line(take, capsys, argv, words):
     assert words in _refused(capsys, take, *argv)
 
 
-def test_a_background_of_another_size_or_none_is_refused_before_capture_json(take, capsys):
+def test_a_background_of_another_size_or_none_is_refused_before_capture_json(
+    take, take_video, capsys
+):
     """Item 18: capture.json was written, then the command refused."""
     plate = take / "background" / "cam01.png"
     cv2.imwrite(str(plate), np.zeros((240, 320, 3), np.uint8))
     line = _refused(capsys, take)
-    assert f"{plate}: background is 320x240 but camera 'cam01' is 64x48" in line
+    assert f"{plate}: background is 320x240 but camera 'cam01' is 96x72" in line
     plate.unlink()
-    _video(take / "background" / "cam01.avi", 3, (320, 240))
+    take_video(take / "background" / "cam01.avi", 3, subject=False, size=(320, 240))
     assert "background is 320x240" in _refused(capsys, take)
     (take / "background" / "cam01.avi").unlink()
     assert "camera 'cam01': no background/cam01.png" in _refused(capsys, take)

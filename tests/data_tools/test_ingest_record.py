@@ -9,44 +9,13 @@ import shutil
 
 import cv2
 import numpy as np
-import pytest
 
 from data_tools.capture.load import load_capture
 from data_tools.capture.summary import capture_summary
 from data_tools.cli import main
 from data_tools.files.jsonio import read_json
-from data_tools.synth.cameras import look_at
-from recon.calibration import write_colmap_text
 
 SIZE = (96, 72)
-
-
-def _video(path, n_frames, seed, subject=True):
-    """Frame k: a yellow block whose column encodes k, on a textured grey room (MJPG)."""
-    rng = np.random.default_rng(seed)
-    room = rng.integers(60, 120, (SIZE[1], SIZE[0], 3), dtype=np.uint8)
-    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25, SIZE)
-    for k in range(n_frames):
-        frame = room.copy()
-        if subject:
-            cv2.rectangle(frame, (6 + 9 * k, 20), (20 + 9 * k, 50), (250, 240, 30), -1)
-        writer.write(frame)
-    writer.release()
-
-
-@pytest.fixture
-def take(tmp_path):
-    """Two cameras, 7 frames each, and their empty-room videos."""
-    root = tmp_path / "cap"
-    (root / "videos").mkdir(parents=True)
-    (root / "background").mkdir()
-    K = np.array([[80.0, 0, 47.5], [0, 80, 35.5], [0, 0, 1]])
-    cams = [look_at(f"cam0{i}", [3 * i - 1.5, -3, 1], [0, 0, 1], K, *SIZE) for i in range(2)]
-    write_colmap_text(cams, root / "calibration")
-    for i, cam in enumerate(cams):
-        _video(root / "videos" / f"{cam.name}.avi", 7, i)
-        _video(root / "background" / f"{cam.name}.avi", 5, i, subject=False)
-    return root
 
 
 def _files(root) -> dict[str, bytes]:
@@ -109,9 +78,9 @@ def test_masks_of_another_threshold_or_method_are_made_again(take, tmp_path, cap
     assert _files(take) == _fresh(take, tmp_path, "--stop", "2")
 
 
-def test_a_replaced_video_remakes_its_frames(take, tmp_path, capsys):
+def test_a_replaced_video_remakes_its_frames(take, take_video, tmp_path, capsys):
     _ingest(capsys, take, "--stop", "3")
-    _video(take / "videos" / "cam00.avi", 7, 5)  # another room: other pictures
+    take_video(take / "videos" / "cam00.avi", 7, 5)  # another room: other pictures
     said = _ingest(capsys, take, "--stop", "3")
     assert "3 frames written" in said and "cameras.cam00.video: sha256 " in said
     assert _files(take) == _fresh(take, tmp_path, "--stop", "3")
@@ -192,10 +161,10 @@ def test_an_interrupted_ingest_leaves_a_capture_that_loads_and_resumes(
     ]
 
 
-def test_ingest_names_the_masks_with_no_foreground(take, capsys):
+def test_ingest_names_the_masks_with_no_foreground(take, take_video, capsys):
     """A frame where the subject has left cam01's view (the friction of pose2sim-demo's
     cam03, frame 42, that only the run's summary reported)."""
-    _video(take / "videos" / "cam01.avi", 7, 1, subject=False)
+    take_video(take / "videos" / "cam01.avi", 7, 1, subject=False)
     said = _ingest(capsys, take, "--stop", "2", "--no-consistency")
     assert "ingest: 2 mask(s) with no foreground" in said
     assert "cam01 000000, cam01 000001" in said
