@@ -12,7 +12,7 @@ from data_tools.files import toml
 from data_tools.files.digest import file_digest, value_digest
 from data_tools.files.skeleton import skeleton_to_dict
 from data_tools.files.track import read_track
-from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.derived import made_from_meshes, removal_note, track_replaced
 from data_tools.pipeline.record import read_state, update_state, write_tables
 from data_tools.reconstruction.files import MESHES
 from data_tools.track.outputs import output_digests, write_outputs
@@ -43,12 +43,14 @@ def track_step(
     """
     tracker = track_sequence(skeleton, folder, frames, settings, on_frame, on_fit)
     update_state(out, track_inputs=None, track_outputs=None)
+    removed = track_replaced(out)
     write_tables(out, {"track": toml.to_dict(settings)})
     write_outputs(out, tracker, frames, settings, fps, folder)
     update_state(out, track_inputs=fingerprint, track_outputs=output_digests(out))
     if Path(folder).resolve() == (Path(out) / MESHES).resolve():
         made_from_meshes(out)
-    return track_summary(tracker, frames, out).splitlines()
+    lines = track_summary(tracker, frames, out).splitlines()
+    return lines + ([f"outputs      {removal_note(removed, 'a track')}"] if removed else [])
 
 
 def track_fingerprint(

@@ -115,3 +115,15 @@ def test_track_reads_the_meshes_under_the_lock(tracked_run, tmp_path, monkeypatc
     monkeypatch.setattr(run, "track_fingerprint", while_locked)
     assert main(["track", str(capture), str(out), "--force", "--quiet"]) == 0
     assert seen == ["locked"]
+
+
+def test_a_new_track_removes_the_scores_and_report_of_the_old_one(evaluated, capsys):
+    """`track --method icp --force` after eval and report: their scores and pictures were of
+    the earlier track."""
+    capture, out = evaluated
+    capsys.readouterr()
+    argv = ["track", str(capture), str(out), "--method", "icp", "--force", "--quiet"]
+    assert main(argv) == 0
+    assert "removed report, eval.json" in capsys.readouterr().out
+    assert not (out / "eval.json").exists() and not (out / "report").exists()
+    assert (out / "methods" / "icp" / "track.json").is_file()  # made from the meshes alone
