@@ -16,6 +16,7 @@ from data_tools.files.skeleton import read_skeleton, write_skeleton
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
+from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
 from data_tools.skeleton.rims import rim_rays
@@ -26,7 +27,6 @@ from tracking.model import mesh_resolution
 from tracking.skeleton import Skeleton
 
 METHODS = ("keypoints", "hull")
-FIT_RECORD = "skeleton_fit.json"
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     root = Path(root)
     target = root / "skeleton.json"
     if target.exists() and not force:
-        raise CaptureError(f"{target}: exists (--force replaces it)")
+        raise CaptureError(f"{target}: exists (--force replaces it{changed_since(root)})")
     capture = load_capture(root, with_skeleton=False)
     views = _fit_views(frame_views(capture, options.frame), options.exclude)
     mesh = frame_hull(views)
@@ -79,6 +79,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         "hull_edge_m": edge,
         "radii_m": [round(float(r), 4) for r in radii],
         "moved_from_start_m": _moves(start, skeleton),
+        "inputs": fit_inputs(capture, views.frame, options.template),
     }
     everything = frame_views(capture, views.frame)
     picture = overlay_mosaic(skeleton, everything.cameras, everything.images)
