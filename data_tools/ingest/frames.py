@@ -117,26 +117,13 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
         f"{frames.step} ({len(frames)} frames)"
     )
     if options.masks_from == "segmentation":
-        backgrounds, shifts = (None,) * len(sources), (None,) * len(sources)
+        backgrounds, shifts = (None,) * len(sources), ((0.0, 0.0),) * len(sources)
         log("ingest: masks by person segmentation (MediaPipe Pose), no background plate")
     else:
         backgrounds, shifts = zip(*(aligned_background(s, frames) for s in sources))
         for source, (dx, dy) in zip(sources, shifts):
             log(f"ingest: {source.name}: background plate shifted by ({dx:+.2f}, {dy:+.2f}) px")
-    common = _masks_made(cameras, options)
-    per_camera = [
-        {"video": file_digest(s.video.path), "offset": s.offset} | _plate_made(s, shift, options)
-        for s, shift in zip(sources, shifts)
-    ]
-    wanted = {
-        f"{f:06d}": common
-        | {
-            "cameras": {
-                s.name: c | {"video_frame": f + s.offset} for s, c in zip(sources, per_camera)
-            }
-        }
-        for f in frames
-    }
+    wanted = _videos_made(cameras, sources, shifts, frames, options)
     names = [cam.name for cam in cameras]
 
     def outputs(frame: str) -> list[str]:
@@ -156,9 +143,7 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
     _say_done(log, plan, empty, "", options.masks_from)
     noise = [float(np.median(b.noise)) if b is not None else 0.0 for b in backgrounds]
     return [
-        CameraReport(
-            s.name, len(plan.todo), plan.kept, tuple(shift if shift is not None else (0.0, 0.0)), n
-        )
+        CameraReport(s.name, len(plan.todo), plan.kept, tuple(shift), n)
         for s, shift, n in zip(sources, shifts, noise)
     ]
 
@@ -207,6 +192,24 @@ def _mask_images(root: Path, options: IngestOptions, log) -> list[CameraReport]:
         )
         for cam, b in zip(cameras, backgrounds)
     ]
+
+
+def _videos_made(cameras, sources, shifts, frames: range, options: IngestOptions) -> dict:
+    """Frame id -> how its files are made from the videos (:mod:`.record`)."""
+    common = _masks_made(cameras, options)
+    per_camera = [
+        {"video": file_digest(s.video.path), "offset": s.offset} | _plate_made(s, shift, options)
+        for s, shift in zip(sources, shifts)
+    ]
+    return {
+        f"{f:06d}": common
+        | {
+            "cameras": {
+                s.name: c | {"video_frame": f + s.offset} for s, c in zip(sources, per_camera)
+            }
+        }
+        for f in frames
+    }
 
 
 def _masks_made(cameras, options: IngestOptions) -> dict:
