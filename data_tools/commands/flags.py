@@ -30,6 +30,11 @@ FLAG_OF_FIELD = {
     "wrong_beyond": "--wrong-beyond",
     "keypoints.weight": "--keypoint-weight",
     "exclude": "--exclude",
+    "threshold": "--threshold",
+    "shadow_min": "--shadow-min",
+    "start": "--start",
+    "stop": "--stop",
+    "stride": "--stride",
 }
 
 

@@ -36,6 +36,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.pipeline.derived import removal_note
     from data_tools.pipeline.recon_step import FRAMES_RECORD
     from data_tools.pipeline.run import reconstruct_capture
 
@@ -53,7 +54,14 @@ def run(args) -> int:
 
     cameras = camera_selection(args)
     outcomes = reconstruct_capture(
-        args.capture, args.out, args.frames, options, how, progress, cameras
+        args.capture,
+        args.out,
+        args.frames,
+        options,
+        how,
+        progress,
+        lambda names: print(f"recon: {removal_note(names)}"),
+        cameras,
     )
     skipped = [o for o in outcomes if o.status == "skipped"]
     for outcome in skipped:

@@ -29,6 +29,7 @@ from data_tools.errors import CaptureError
 from data_tools.files import toml
 from data_tools.parallel.runner import check_scheduler, process_memory
 from data_tools.pipeline.config import Execution, RunConfig
+from data_tools.pipeline.derived import recon_starts, removal_note
 from data_tools.pipeline.keypoint_step import held_out, held_out_lines, keypoint_step
 from data_tools.pipeline.log import RunLog
 from data_tools.pipeline.outdir import check_apart, clear_meshes, locked, restored_on_failure
@@ -93,12 +94,14 @@ def reconstruct_capture(
     options: ReconOptions,
     how: Execution,
     on_outcome: Callable[[FrameOutcome, list[str]], None] = lambda outcome, frames: None,
+    on_removed: Callable[[list[str]], None] = lambda names: None,
     cameras: CameraSelection | None = None,
 ) -> list[FrameOutcome]:
     """`mvcap recon`: the recon step alone, without the ``cameras`` held out. ``how.force``
     redoes the frames that are complete and accepts other options than OUT's, after which OUT
     keeps only this step's frames. ``on_outcome`` is called with each frame's outcome and the
-    frames selected."""
+    frames selected, ``on_removed`` with what was made from the meshes the step changed, now
+    removed."""
     check_apart(capture_root, out)
     cameras = cameras or CameraSelection()
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
@@ -119,7 +122,15 @@ def reconstruct_capture(
 
         begin(out, capture_root, tables, how.force, same_capture=False)
         outcomes = reconstruct_step(
-            capture_root, out, frames, options, how, how.force, seen, cameras.exclude
+            capture_root,
+            out,
+            frames,
+            options,
+            how,
+            how.force,
+            seen,
+            on_removed,
+            cameras.exclude,
         )
         if all(o.status == "skipped" for o in outcomes):
             first, more = outcomes[0], len(outcomes) - 1
@@ -147,16 +158,16 @@ def track_capture(
     capture = load_capture(capture_root)
     skeleton = required_skeleton(capture)
     used = capture.without(cameras.exclude)
-    frames = tracked_frames(meshes, capture.frames)
-    existing = existing_outputs(out)
-    if existing and not force:
-        raise CaptureError(
-            f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
-        )
     fps = settings.frame_rate(capture.fps)
-    keypoints = KeypointSource(used, skeleton, frames, settings)
-    fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps, keypoints.record)
-    with locked(out):
+    with locked(out):  # nothing may change the meshes between their digest and their use
+        frames = tracked_frames(meshes, capture.frames)
+        existing = existing_outputs(out)
+        if existing and not force:
+            raise CaptureError(
+                f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
+            )
+        keypoints = KeypointSource(used, skeleton, frames, settings)
+        fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps, keypoints.record)
         write_tables(out, {"cameras": toml.to_dict(cameras)})
         lines = track_step(
             out, skeleton, meshes, frames, settings, fps, fingerprint, keypoints, on_frame
@@ -179,6 +190,7 @@ def begin(
     one of the configuration's. ``same_capture``: OUT made from a capture at another path is
     another configuration (`mvcap recon` lets a capture move with its OUT)."""
     if _checked(out, capture_root if same_capture else None, tables, force).recon:
+        recon_starts(out)
         clear_meshes(out)
         (out / FRAMES_RECORD).unlink(missing_ok=True)
     write_tables(out, tables)
@@ -189,7 +201,7 @@ def _reconstruct(
     out: Path, plan: Plan, options: ReconOptions, how: Execution, log: RunLog
 ) -> list[str]:
     """The recon step of a run, with a progress bar; returns its summary lines."""
-    start = time.perf_counter()
+    start, removed = time.perf_counter(), []
     with tqdm(
         total=len(plan.frames), desc="recon", unit="frame", disable=how.quiet, file=sys.stderr
     ) as bar:
@@ -205,6 +217,7 @@ def _reconstruct(
             options,
             how,
             on_outcome=on_outcome,
+            on_removed=lambda names: removed.extend(names),
             exclude=held_out(plan.capture, plan.used),
         )
     line = summary_line(outcomes, time.perf_counter() - start)
@@ -218,6 +231,7 @@ def _reconstruct(
         line,
         *(f"skipped      {o.frame}: {o.reason}" for o in skipped),
         *(f"cameras      {o.frame}: {o.reason}" for o in partial),
+        *([f"outputs      {removal_note(removed)}"] if removed else []),
     ]
 
 
