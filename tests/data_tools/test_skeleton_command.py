@@ -126,17 +126,16 @@ def test_a_detector_skeleton_the_hull_refutes_gives_way_to_the_hull_method(
 ):
     """Where the detector reads a body wrongly (as on a crouch it only finds turned, 31 cm
     off), a tight hull tells: the hull method's skeleton is taken, and the line says so. The
-    detector is stood in for by one that returns the body turned 90 degrees about its up."""
+    detector is stood in for by one that returns the body turned 90 degrees about its up
+    (its detections simulated, so that no detector runs)."""
     from data_tools.skeleton import keypoints
+    from data_tools.synth.keypoints import simulate_keypoints
 
     truth = read_track(capture / "ground_truth" / "joints.json").positions_of("000000")
     turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     turned = (truth - truth[0]) @ turn.T + truth[0]
     template, _ = human_template()
-
-    def detector(images):
-        n = len(images)
-        return keypoints.Detections(np.zeros((n, 33, 2)), np.ones((n, 33)), np.zeros(n, int))
+    simulate_keypoints(capture)
 
     def triangulated(cameras, detections, **_):
         n = len(cameras)
@@ -145,7 +144,6 @@ def test_a_detector_skeleton_the_hull_refutes_gives_way_to_the_hull_method(
         )
         return Skeleton(template.names, template.parents, turned), result
 
-    monkeypatch.setattr(keypoints, "detect_views", detector)
     monkeypatch.setattr(keypoints, "keypoint_skeleton", triangulated)
     assert main(["skeleton", str(capture)]) == 0
     assert "the hull method's skeleton taken" in capsys.readouterr().out

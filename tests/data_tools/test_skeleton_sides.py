@@ -5,10 +5,11 @@ with no allowance for a mirrored skeleton.
 The humanoid at frame 0 (facing -Y, its left on +X, as the generator makes it), 4 cameras at
 320x240; the pose detector is stood in for by the true joints projected into each view with
 MediaPipe's landmark numbers (the person's own left on the odd landmarks), 1.5 pixels of noise
-added. Everything after it runs: the triangulation (which would put a view read mirrored back),
-the template's spine, the fit to the silhouettes' rims; the hull of 4 views is loose (6.3
-times the body), so the hull method is not consulted. Measured: 0.62 cm mean, 1.6 cm at the
-worst joint (a hip), 38 cm mean from the truth with left and right exchanged."""
+added, stored as the keypoint step stores a detector's (CAPTURE/keypoints/). Everything after
+it runs: the triangulation (which would put a view read mirrored back), the template's spine;
+the hull of 4 views is loose, so the joints are the keypoints' and the hull method is not
+consulted. Measured: 1.3 cm mean, 3.1 cm at the worst joint (1.5 px is about 1.5 cm at 4.4 m),
+38 cm mean from the truth with left and right exchanged."""
 
 import json
 
@@ -16,6 +17,8 @@ import numpy as np
 
 from data_tools.capture.load import load_capture
 from data_tools.cli import main
+from data_tools.files.digest import file_digest
+from data_tools.files.keypoints import Detected, keypoints_path, write_keypoints
 from data_tools.files.skeleton import read_skeleton
 from data_tools.files.track import read_track
 
@@ -27,28 +30,25 @@ LANDMARKS |= {18: "r_hand", 20: "r_hand", 23: "l_hip", 24: "r_hip", 25: "l_knee"
 LANDMARKS |= {26: "r_knee", 27: "l_ankle", 28: "r_ankle"}
 
 
-def test_the_written_skeleton_has_the_subjects_left_on_its_left(tmp_path, monkeypatch):
-    from data_tools.skeleton import keypoints
-
+def test_the_written_skeleton_has_the_subjects_left_on_its_left(tmp_path):
     root = tmp_path / "cap"
     args = ["synth", "humanoid", str(root), "--frames", "0:1", "--cameras", "4"]
     assert main([*args, "--resolution", "320x240", "--quiet"]) == 0
     (root / "skeleton.json").unlink()
     truth = read_track(root / "ground_truth" / "joints.json")
     at = truth.positions_of("000000")
-    cameras = load_capture(root, with_skeleton=False).cameras
-
-    def detector(images):
-        uv = np.full((len(cameras), 33, 2), np.nan)
-        confidence = np.zeros((len(cameras), 33))
-        for v, camera in enumerate(cameras):
-            for k, joint in LANDMARKS.items():
-                uv[v, k] = camera.project(at[None, truth.joints.index(joint)])[0][0]
-                confidence[v, k] = 0.9
-        uv += np.random.default_rng(0).normal(0.0, 1.5, uv.shape)
-        return keypoints.Detections(uv, confidence, np.zeros(len(cameras), int))
-
-    monkeypatch.setattr(keypoints, "detect_views", detector)
+    capture = load_capture(root, with_skeleton=False)
+    rng = np.random.default_rng(0)
+    stored = {}
+    for camera in capture.cameras:
+        uv, confidence = np.full((33, 2), np.nan), np.zeros(33)
+        for k, joint in LANDMARKS.items():
+            uv[k] = camera.project(at[None, truth.joints.index(joint)])[0][0]
+            confidence[k] = 0.9
+        uv += rng.normal(0.0, 1.5, uv.shape)
+        digest = file_digest(capture.image_paths[camera.name]["000000"])
+        stored[camera.name] = Detected(uv, confidence, 0, digest, "the true joints")
+    write_keypoints(keypoints_path(root, "000000"), stored)
     assert main(["skeleton", str(root)]) == 0
     record = json.loads((root / "skeleton_fit.json").read_text())
     assert record["method"] == "keypoints" and record["mirrored_views"] == []
