@@ -41,7 +41,14 @@ LANDMARKS = {
 
 @dataclass(frozen=True)
 class DetectorModel:
-    """How the simulated detector errs (shares are of the image's diagonal).
+    """How the simulated detector errs (shares are of the image's diagonal). The defaults are
+    MediaPipe's on the two real recordings (``python -m bench detector_noise``: the
+    re-projection errors of each frame's keypoints triangulated from all four cameras), a
+    little worse where a figure is uncertain: noise 0.31 % per axis on the Pose2Sim demo and
+    0.18 % on uu (a four-view triangulation absorbs about a fifth of it, so 0.4 %); gross
+    errors (over 5 %) 0.2 % and 0 % (1 %); lost keypoints 3.6 % and 8.3 % (6 %); a view read
+    mirrored at 6 % of the demo's frames and none of uu's (6 %; from behind, a coin flip: the
+    detector cannot tell a back from a front).
 
     Attributes:
         noise: standard deviation of a keypoint's position per axis.
@@ -49,16 +56,16 @@ class DetectorModel:
         gross: chance that a keypoint lands far off (``gross_share`` of the diagonal).
         swapped: chance that a view's left and right are mixed up at a frame.
         from_behind: chance that a view that sees the subject's back labels it as if from the
-            front (left and right mixed up), as MediaPipe does.
+            front (left and right mixed up).
         seed: the random stream.
     """
 
     noise: float = 0.004
-    lost: float = 0.05
-    gross: float = 0.02
+    lost: float = 0.06
+    gross: float = 0.01
     gross_share: float = 0.08
-    swapped: float = 0.02
-    from_behind: float = 0.8
+    swapped: float = 0.06
+    from_behind: float = 0.5
     seed: int = 0
 
 
