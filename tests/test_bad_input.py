@@ -1029,7 +1029,7 @@ def test_the_current_directory_as_out_is_one_line(command, tmp_path, monkeypatch
 
 
 # ---------------------------------------------------------------------------- safety
-PACKAGES = ("recon", "tracking", "data_tools", "bench")
+PACKAGES = ("checks", "recon", "tracking", "data_tools", "bench")
 UNSAFE = (
     "import pickle",
     "pickle.load",

@@ -70,7 +70,11 @@ def test_no_import_runs_up_the_layers(path):
 
 @pytest.mark.parametrize(
     "package, forbidden",
-    [("recon", ("tracking", "data_tools")), ("tracking", ("recon", "data_tools"))],
+    [
+        ("recon", ("tracking", "data_tools")),
+        ("tracking", ("recon", "data_tools")),
+        ("checks", ("recon", "tracking", "data_tools")),
+    ],
 )
 def test_libraries_do_not_import_each_other_or_data_tools(package, forbidden):
     for path in modules(package):

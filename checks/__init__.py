@@ -1,0 +1,4 @@
+"""Rules for what a user gives mvcap, shared by recon, tracking and data_tools (which each raise
+their own error type through them): numbers finite and in range (:mod:`.numbers`), files read
+regular and bounded, and names that stay inside their folder (:mod:`.files`). Imports nothing of
+mvcap."""
