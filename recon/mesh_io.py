@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from checks.files import read_bytes
 from recon.errors import ReconError
 from recon.mesh import Mesh
 
@@ -109,10 +110,7 @@ def write_ply(path: Path, mesh: Mesh) -> None:
 def read_ply(path: Path) -> Mesh:
     """Read a triangle mesh with its normals (``nx ny nz``) and other vertex properties."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise MeshFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    data = read_bytes(path, "mesh", MeshFormatError, "mesh")
     try:
         return _parse(data)
     except (ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:

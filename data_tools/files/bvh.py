@@ -29,6 +29,7 @@ from urllib.parse import quote, unquote
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from checks.files import read_text
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import streamed
 from tracking.skeleton import Skeleton
@@ -157,10 +158,7 @@ class BvhMotion:
 def read_bvh(path: Path) -> BvhMotion:
     """Read a BVH file and compute its node rotations and positions for every frame."""
     path = Path(path)
-    try:
-        tokens = path.read_text(encoding="ascii").split()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaptureError(f"{path}: cannot read ({exc})") from None
+    tokens = read_text(path, "motion", CaptureError, "BVH file", encoding="ascii").split()
     try:
         return _parse(tokens)
     except (ValueError, IndexError) as exc:

@@ -6,11 +6,14 @@ import hashlib
 import json
 from pathlib import Path
 
+from checks.files import opened
+from data_tools.errors import CaptureError
+
 
 def file_digest(path: Path) -> str:
-    """Hex SHA-256 of the bytes of ``path``."""
+    """Hex SHA-256 of the bytes of the regular file ``path``."""
     digest = hashlib.sha256()
-    with open(path, "rb") as fh:
+    with opened(path, None, CaptureError) as fh:
         for chunk in iter(lambda: fh.read(1 << 20), b""):
             digest.update(chunk)
     return digest.hexdigest()
@@ -27,5 +30,5 @@ def folder_digests(folder: Path, names: tuple[str, ...]) -> dict[str, str] | Non
     when one of them is missing or unreadable."""
     try:
         return {name: file_digest(Path(folder) / name) for name in names}
-    except OSError:
+    except (OSError, CaptureError):
         return None

@@ -13,6 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from checks.files import read_bytes
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import write_bytes
 
@@ -21,9 +22,9 @@ def read_image(path: Path, grey: bool = False, what: str = "unreadable or trunca
     """``(H, W, 3) uint8`` in OpenCV's BGR order (``grey``: ``(H, W) uint8``), the pixels as
     stored; a :class:`CaptureError` saying ``what`` when the file cannot be decoded."""
     path = Path(path)
-    data = np.fromfile(path, dtype=np.uint8) if path.is_file() else None
+    data = np.frombuffer(read_bytes(path, "image", CaptureError, "image"), dtype=np.uint8)
     flags = (cv2.IMREAD_GRAYSCALE if grey else cv2.IMREAD_COLOR) | cv2.IMREAD_IGNORE_ORIENTATION
-    image = cv2.imdecode(data, flags) if data is not None and data.size else None
+    image = cv2.imdecode(data, flags) if data.size else None
     if image is None:
         raise CaptureError(f"{path}: {what}")
     return image

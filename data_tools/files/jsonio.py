@@ -5,22 +5,23 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from checks.files import read_text
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import streamed, write_text
 
 
-def read_json(path: Path):
+def read_json(path: Path, kind: str = "record"):
+    """The value in JSON file ``path``, a regular file of at most :data:`checks.files.LIMITS`
+    of ``kind``; anything else, malformed or too deeply nested JSON included, is a one-line
+    :class:`CaptureError`, which callers reading OUT's own records take as a broken record."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CaptureError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaptureError(f"{path}: cannot read ({exc})") from None
+    text = read_text(path, kind, CaptureError)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise CaptureError(f"{path}: invalid JSON at line {exc.lineno}: {exc.msg}") from None
+    except RecursionError:
+        raise CaptureError(f"{path}: invalid JSON: nested too deeply to read") from None
 
 
 def write_json(path: Path, data, indent: int | None = 1, rows: str | None = None) -> None:

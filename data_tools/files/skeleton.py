@@ -15,7 +15,7 @@ _UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 
 def read_skeleton(path: Path) -> Skeleton:
     """Read and validate a skeleton file; positions are returned in metres."""
-    data = read_json(path)
+    data = read_json(path, "skeleton")
     try:
         return skeleton_from_dict(data)
     except SkeletonError as exc:

@@ -12,6 +12,7 @@ import types
 import typing
 from pathlib import Path
 
+from checks.files import read_text
 from data_tools.errors import CaptureError
 from recon.errors import ReconError
 from tracking.errors import TrackingError
@@ -72,17 +73,16 @@ def from_dict(cls, data: dict, where: str = ""):
 
 
 def read_toml(path: Path) -> dict:
-    """The tables of a TOML file; a missing or malformed file is a one-line error."""
+    """The tables of a TOML file; a missing, special, oversized, malformed or too deeply
+    nested file is a one-line error."""
     path = Path(path)
+    text = read_text(path, "configuration", CaptureError, "configuration file")
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise CaptureError(f"{path}: configuration file not found") from None
-    except IsADirectoryError:
-        raise CaptureError(f"{path}: is a folder, not a configuration file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
         raise CaptureError(f"{path}: invalid TOML ({exc})") from None
+    except RecursionError:
+        raise CaptureError(f"{path}: invalid TOML: nested too deeply to read") from None
 
 
 def dumps(data: dict) -> str:

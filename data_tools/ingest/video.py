@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from checks.files import regular_file
 from data_tools.errors import CaptureError
 
 VIDEO_SUFFIXES = (".avi", ".mp4", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg")
@@ -126,8 +127,7 @@ def read_frames(path: Path, indices: Iterable[int]) -> Iterator[tuple[int, np.nd
 
 
 def _open(path: Path) -> cv2.VideoCapture:
-    if not Path(path).is_file():
-        raise CaptureError(f"{path}: video not found")
+    regular_file(path, None, CaptureError, "video")
     capture = cv2.VideoCapture(str(path))
     if not capture.isOpened():
         raise CaptureError(f"{path}: not a video OpenCV can decode")

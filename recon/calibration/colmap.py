@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from recon.calibration.common import checked_camera, exception_summary
+from checks.files import read_bytes, regular_file
+from recon.calibration.common import checked_camera, distinct, exception_summary
 from recon.camera import Camera
 from recon.errors import CalibrationError
 
@@ -50,6 +51,8 @@ def read_colmap(model_dir: Path) -> list[Camera]:
     model_dir = Path(model_dir)
     if not model_dir.is_dir():
         raise CalibrationError(f"{model_dir}: COLMAP model directory not found")
+    for path in sorted(model_dir.glob("*.txt")):  # pycolmap reads them itself
+        regular_file(path, "model", CalibrationError, "COLMAP model file")
     _check_binary_counts(model_dir)
     try:
         reconstruction = pycolmap.Reconstruction(str(model_dir))
@@ -63,10 +66,7 @@ def read_colmap(model_dir: Path) -> list[Camera]:
         ) from None
     if not cameras:
         raise CalibrationError(f"{model_dir}: the COLMAP model holds no posed images")
-    names = [cam.name for cam in cameras]
-    if len(set(names)) != len(names):
-        raise CalibrationError(f"{model_dir}: several images share a camera name")
-    return sorted(cameras, key=lambda cam: cam.name)
+    return sorted(distinct(model_dir, cameras), key=lambda cam: cam.name)
 
 
 def _check_binary_counts(model_dir: Path) -> None:
@@ -77,7 +77,7 @@ def _check_binary_counts(model_dir: Path) -> None:
     per-record counts of ``images.bin`` (2D points) and ``points3D.bin`` (track).
     """
     for path in sorted(model_dir.glob("*.bin")):
-        data = path.read_bytes()
+        data = read_bytes(path, "model", CalibrationError, "COLMAP model file")
         walk = _BINARY_RECORDS.get(path.name)
         if len(data) < 8 or _u64(data, 0) > len(data) - 8 or (walk and not walk(data)):
             raise CalibrationError(f"{path}: not a COLMAP binary file (corrupt record count)")

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from checks.files import regular_file
 from recon.camera import Camera
 from recon.errors import CalibrationError
 
@@ -18,10 +19,21 @@ def checked_camera(source: Path, name: str, K, dist, R, t, width: int, height: i
         raise CalibrationError(f"{source}: {exc}") from None
 
 
+def distinct(source: Path, cameras: list[Camera]) -> list[Camera]:
+    """``cameras``, refused in one line when two share a name (a view listed twice)."""
+    seen = set()
+    for cam in cameras:
+        if cam.name in seen:
+            raise CalibrationError(f"{source}: camera {cam.name!r} is listed more than once")
+        seen.add(cam.name)
+    return cameras
+
+
 def image_size(path: Path) -> tuple[int, int]:
     """``(width, height)`` of an image file, read from its header only."""
     from PIL import Image, UnidentifiedImageError
 
+    regular_file(path, "image", CalibrationError, "image")
     try:
         with Image.open(path) as image:
             return image.size

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 import yaml
 
+from checks.files import read_text
 from recon.errors import CalibrationError
 
 _DIRECTIVE = re.compile(r"^%YAML[: ]?[0-9.]*[ \t]*$", re.MULTILINE)
@@ -44,13 +45,9 @@ def open_storage(path: Path):
     Raises :class:`CalibrationError` naming the file when it is missing or unreadable.
     """
     path = Path(path)
-    if not path.is_file():
-        raise CalibrationError(f"{path}: calibration file not found")
+    text = read_text(path, "calibration", CalibrationError, "calibration file")
     try:
-        text = path.read_text(encoding="utf-8")
         entries = _parse_xml(text) if text.lstrip().startswith("<") else _parse_yaml(text)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"{path}: cannot read ({exc})") from None
     except (yaml.YAMLError, ElementTree.ParseError, ValueError, TypeError, RecursionError) as exc:
         reason = " ".join(str(exc).split())[:200]
         raise CalibrationError(

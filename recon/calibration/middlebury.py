@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from recon.calibration.common import checked_camera, image_size
+from checks.files import inside, read_text
+from recon.calibration.common import checked_camera, distinct, image_size
 from recon.camera import Camera
 from recon.errors import CalibrationError
 
@@ -17,10 +18,8 @@ def read_middlebury_par(path: Path) -> list[Camera]:
     The image size is read from the image files beside the parameter file.
     """
     path = Path(path)
-    try:
-        lines = [line.split() for line in path.read_text().splitlines() if line.strip()]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CalibrationError(f"{path}: cannot read ({exc})") from None
+    text = read_text(path, "calibration", CalibrationError, "calibration file")
+    lines = [line.split() for line in text.splitlines() if line.strip()]
     if not lines or len(lines[0]) != 1 or not _is_count(lines[0][0]):
         raise CalibrationError(f"{path}: first line must be the number of views (at least 1)")
     count, rows = int(lines[0][0]), lines[1:]
@@ -34,23 +33,12 @@ def read_middlebury_par(path: Path) -> list[Camera]:
             values = np.array(row[1:], dtype=np.float64)
         except ValueError:
             raise CalibrationError(f"{path}:{number}: non-numeric camera parameter") from None
-        image = path.parent / row[0]
-        if not _inside(image, path.parent):
-            raise CalibrationError(
-                f"{path}:{number}: image {row[0]!r} is not a file in {path.parent}"
-            )
-        width, height = image_size(image)
+        where = f"{path}:{number}: image {row[0]!r}"
+        width, height = image_size(inside(path.parent, row[0], CalibrationError, where, False))
         K, R, t = values[:9].reshape(3, 3), values[9:18].reshape(3, 3), values[18:]
         cameras.append(checked_camera(path, Path(row[0]).stem, K, None, R, t, width, height))
-    return cameras
+    return distinct(path, cameras)
 
 
 def _is_count(word: str) -> bool:
     return word.isascii() and word.isdigit() and int(word) >= 1
-
-
-def _inside(path: Path, folder: Path) -> bool:
-    try:
-        return path.resolve().is_relative_to(folder.resolve())
-    except (OSError, ValueError):  # e.g. a NUL byte in the name
-        return False

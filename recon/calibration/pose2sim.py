@@ -10,7 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from recon.calibration.common import checked_camera
+from checks.files import read_text
+from recon.calibration.common import checked_camera, distinct
 from recon.camera import Camera
 from recon.errors import CalibrationError
 
@@ -26,9 +27,10 @@ def read_pose2sim_toml(path: Path) -> list[Camera]:
     """Every camera table of the file, in file order, named by the table's ``name`` (or its
     key). Fisheye cameras are refused (mvcap models OpenCV's pinhole distortion)."""
     path = Path(path)
+    text = read_text(path, "calibration", CalibrationError, "calibration file")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         raise CalibrationError(f"{path}: not a readable TOML file ({exc})") from None
     cameras = []
     for key, table in data.items():
@@ -53,4 +55,4 @@ def read_pose2sim_toml(path: Path) -> list[Camera]:
         )
     if not cameras:
         raise CalibrationError(f"{path}: no camera tables")
-    return cameras
+    return distinct(path, cameras)
