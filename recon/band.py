@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
+from checks.numbers import check, counts, positive
 from recon.errors import ReconError
 from recon.volume import Grid, Volume
 
@@ -46,11 +47,7 @@ class BandOptions:
     max_voxels: int = 12
 
     def __post_init__(self):
-        if not 0 < self.share <= 1 or self.max_voxels < 1:
-            raise ReconError(
-                f"BandOptions: need 0 < share <= 1 and max_voxels >= 1, got {self.share}, "
-                f"{self.max_voxels}"
-            )
+        check(self, ReconError, share=positive(1), max_voxels=counts(1, 1000))
 
 
 @dataclass(frozen=True, eq=False)

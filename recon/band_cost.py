@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from checks.numbers import check, positive
 from recon.band import Band
 from recon.camera import Camera
 from recon.errors import ReconError
@@ -52,8 +53,7 @@ class CostOptions:
     zncc: ZnccOptions = field(default_factory=ZnccOptions)
 
     def __post_init__(self):
-        if not self.sigma > 0:
-            raise ReconError(f"CostOptions: sigma must be positive, got {self.sigma}")
+        check(self, ReconError, sigma=positive(100))
 
 
 @dataclass(frozen=True, eq=False)

@@ -45,6 +45,7 @@ import maxflow
 import numpy as np
 from scipy import ndimage
 
+from checks.numbers import between, check, positive
 from recon.band import Band, BandOptions, inner_band, local_half_thickness
 from recon.band_cost import BandCosts, CostOptions, band_costs
 from recon.camera import Camera
@@ -84,11 +85,7 @@ class RefineOptions:
     silhouettes: SilhouetteOptions | None = field(default_factory=SilhouetteOptions)
 
     def __post_init__(self):
-        if not (self.balloon >= 0 and self.smoothing > 0):
-            raise ReconError(
-                f"RefineOptions: need balloon >= 0 and smoothing > 0, got {self.balloon}, "
-                f"{self.smoothing}"
-            )
+        check(self, ReconError, balloon=between(0, 100), smoothing=positive(100))
 
 
 @dataclass(frozen=True, eq=False)

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from checks.numbers import Range, between, check, counts, positive
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
@@ -78,11 +79,16 @@ class ZnccOptions:
     chunk: int = 8192
 
     def __post_init__(self):
-        if self.patch_size < 2 or self.spacing_px <= 0 or not 0 < self.chunk <= _MAX_CHUNK:
-            raise ReconError(
-                f"ZnccOptions: need patch_size >= 2, spacing_px > 0 and 0 < chunk <= "
-                f"{_MAX_CHUNK}, got {self.patch_size}, {self.spacing_px}, {self.chunk}"
-            )
+        check(
+            self,
+            ReconError,
+            patch_size=counts(2, 101),
+            spacing_px=positive(100),
+            max_pair_angle_deg=Range(0, 180, open_low=True),
+            foreshortening_power=between(0, 100),
+            noise_sigma=between(0, 1),
+            chunk=counts(1, _MAX_CHUNK),
+        )
 
     @property
     def view_key(self) -> tuple:

@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
+from checks.numbers import between, check, counts
 from recon.band import Band
 from recon.camera import Camera
 from recon.errors import ReconError
@@ -45,11 +46,13 @@ class SilhouetteOptions:
     rounds: int = 3
 
     def __post_init__(self):
-        if self.min_views < 1 or self.rounds < 1 or not self.tolerance >= 0:
-            raise ReconError(
-                f"SilhouetteOptions: need min_views >= 1, rounds >= 1 and tolerance >= 0, got "
-                f"{self.min_views}, {self.rounds}, {self.tolerance}"
-            )
+        check(
+            self,
+            ReconError,
+            min_views=counts(1, 10_000),
+            tolerance=between(0, 1000),
+            rounds=counts(1, 100),
+        )
 
 
 def keep_silhouettes(

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import Range, between, check
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.silhouette import signed_distance_map
@@ -47,11 +48,14 @@ class TriangulationOptions:
     outside_share: float = 0.01
 
     def __post_init__(self):
-        if not 0 <= self.min_confidence <= 1:
-            raise ReconError(f"min_confidence {self.min_confidence}: must be in [0, 1]")
-        for name in ("inlier_share", "outside_share"):
-            if not 0 < getattr(self, name) < 1:
-                raise ReconError(f"{name} {getattr(self, name)}: must be in (0, 1)")
+        share = Range(0, 1, open_low=True, open_high=True)
+        check(
+            self,
+            ReconError,
+            min_confidence=between(0, 1),
+            inlier_share=share,
+            outside_share=share,
+        )
 
 
 @dataclass(frozen=True, eq=False)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import open3d as o3d
 
+from checks.numbers import Range, between, check
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
@@ -43,6 +44,15 @@ class VisibilityOptions:
     margin_px: float = 4.0
     max_angle_deg: float = 85.0
     offset_edges: float = 0.5
+
+    def __post_init__(self):
+        check(
+            self,
+            ReconError,
+            margin_px=between(0, 10_000),
+            max_angle_deg=Range(0, 180, open_low=True),
+            offset_edges=between(0, 100),
+        )
 
 
 class Occluder:

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import check, counts, positive
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
@@ -69,10 +70,13 @@ class HullOptions:
             raise ReconError(
                 f"voxel {voxel!r}: expected metres (a positive size, e.g. 0.01) or auto"
             )
-        if not 0 < self.pixels_per_voxel < math.inf:
-            raise ReconError(f"pixels_per_voxel {self.pixels_per_voxel!r}: must be positive")
-        if self.max_misses < 0:
-            raise ReconError(f"max_misses {self.max_misses!r}: must be >= 0")
+        check(
+            self,
+            ReconError,
+            pixels_per_voxel=positive(1000),
+            max_misses=counts(0, 10_000),
+            min_views=counts(1, 10_000),
+        )
 
 
 @dataclass(frozen=True, eq=False)

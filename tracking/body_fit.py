@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import least_squares
 
+from checks.numbers import positive, within
 from tracking.capsules import line_segment_distances
 from tracking.errors import TrackingError
 from tracking.skeleton import Skeleton
@@ -51,10 +52,8 @@ class BodyFitOptions:
     reach: float = 1.0
 
     def __post_init__(self):
-        if not self.prior > 0:
-            raise TrackingError(f"prior {self.prior}: must be > 0 (metres)")
-        if not self.reach > 0:
-            raise TrackingError(f"reach {self.reach}: must be > 0 (radii)")
+        within("prior", self.prior, positive(10), TrackingError, "metres")
+        within("reach", self.reach, positive(100), TrackingError, "radii")
 
 
 def fit_body_to_rims(

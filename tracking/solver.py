@@ -14,6 +14,7 @@ from functools import reduce
 
 import numpy as np
 
+from checks.numbers import between, check, counts, positive
 from tracking.errors import TrackingError
 from tracking.pose import Pose, PoseSpace
 from tracking.terms.base import NormalEquations, Term
@@ -38,11 +39,14 @@ class ConvergenceCriteria:
     lm_iterations: int = 2
 
     def __post_init__(self):
-        for name in ("max_iteration", "lm_iterations"):
-            if getattr(self, name) < 1:
-                raise TrackingError(f"{name} {getattr(self, name)}: must be at least 1")
-        if not (self.relative_energy >= 0 and self.step >= 0):
-            raise TrackingError("the convergence tolerances must be >= 0")
+        check(
+            self,
+            TrackingError,
+            max_iteration=counts(1, 10_000),
+            relative_energy=between(0, 1),
+            step=between(0, 100),
+            lm_iterations=counts(1, 1000),
+        )
 
     @classmethod
     def for_metric(cls, metric: str, **overrides) -> ConvergenceCriteria:
@@ -61,12 +65,22 @@ class LMOptions:
         initial_damping: lambda at the start of a frame (multiplies ``diag(H)``).
         min_damping: lambda never falls below this, which bounds steps along directions the
             data do not constrain (the twist of a round limb about its own axis).
-        max_rejections: rejected steps in a row before the inner loop gives up.
+        max_rejections: rejected steps in a row before the inner loop gives up (at most 30:
+            each rejection doubles the factor the damping grows by, which after 30 is 2^465).
     """
 
     initial_damping: float = 1e-3
     min_damping: float = 1e-7
     max_rejections: int = 10
+
+    def __post_init__(self):
+        check(
+            self,
+            TrackingError,
+            initial_damping=positive(1e6),
+            min_damping=between(0, 1e6),
+            max_rejections=counts(1, 30),
+        )
 
 
 @dataclass(frozen=True)

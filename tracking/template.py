@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import between, check
 from tracking.capsules import capsule_mesh, segment_distances
 from tracking.errors import TrackingError
 from tracking.neighbours import KnnIndex
@@ -62,15 +63,16 @@ class TemplateOptions:
     informative_share: float = 0.5
 
     def __post_init__(self):
-        for name in ("contact_edges", "fill_edges", "apart_radii"):
-            if not getattr(self, name) >= 0:
-                raise TrackingError(f"{name} {getattr(self, name)}: must be >= 0")
-        if not 0 <= self.informative_share <= 1:
-            raise TrackingError(
-                f"informative_share {self.informative_share}: must be a share in [0, 1]"
-            )
-        if not -1 <= self.min_zncc <= 1:
-            raise TrackingError(f"min_zncc {self.min_zncc}: must be a ZNCC value in [-1, 1]")
+        edges = between(0, 100)
+        check(
+            self,
+            TrackingError,
+            min_zncc=between(-1, 1),
+            contact_edges=edges,
+            fill_edges=edges,
+            apart_radii=edges,
+            informative_share=between(0, 1),
+        )
 
 
 @dataclass(frozen=True, eq=False)

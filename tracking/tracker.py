@@ -12,6 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from checks.numbers import between, check, counts, positive
 from tracking.errors import TrackingError
 from tracking.keypoints import KeypointFrame, KeypointViews, Markers
 from tracking.model import SkinBoneModel
@@ -50,6 +51,9 @@ class SuspectRule:
 
     jump: float = 3.0
     floor_edges: float = 0.5
+
+    def __post_init__(self):
+        check(self, TrackingError, jump=positive(1e6), floor_edges=between(0, 100))
 
 
 @dataclass(frozen=True)
@@ -100,10 +104,9 @@ class TrackOptions:
             raise TrackingError(
                 f"unknown prediction {self.prediction!r} (use {' or '.join(PREDICTIONS)})"
             )
-        if not self.strides or any(int(s) != s or s < 1 for s in self.strides):
-            raise TrackingError(f"strides must be whole numbers >= 1, not {self.strides}")
-        if not self.normal_radius >= 0:
-            raise TrackingError(f"normal_radius must be >= 0, not {self.normal_radius}")
+        if not self.strides:
+            raise TrackingError("strides (): needs at least one level, the last 1")
+        check(self, TrackingError, strides=counts(1, 1000), normal_radius=between(0, 100))
         if self.strides[-1] != 1:
             raise TrackingError(f"the last stride must be 1 (all vertices), not {self.strides}")
 

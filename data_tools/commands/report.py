@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from data_tools.commands.flags import named_by_flags
 from data_tools.errors import CaptureError
 from data_tools.report.options import ReportOptions
 
@@ -39,8 +40,8 @@ def run(args) -> int:
 
     if not args.out.is_dir():
         raise CaptureError(f"{args.out}: output directory not found")
-    if args.frames < 1:
-        raise CaptureError(f"--frames {args.frames}: must be at least 1")
-    page = write_report(args.out, args.capture, ReportOptions(frames=args.frames))
+    with named_by_flags():
+        options = ReportOptions(frames=args.frames)
+    page = write_report(args.out, args.capture, options)
     print(f"report       {page}")
     return 0

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from checks.numbers import Range, check, counts, within
 from data_tools.errors import CaptureError
+
+_DISTANCES = Range(0, 10, open_low=True, open_high=True)
 
 
 @dataclass(frozen=True)
@@ -29,6 +32,5 @@ class SurfaceOptions:
 
     def __post_init__(self):
         for name in ("complete_within", "wrong_beyond", "spacing"):
-            value = getattr(self, name)
-            if not 0 < value < 10:
-                raise CaptureError(f"{name} {value}: expected a distance in metres, e.g. 0.01")
+            within(name, getattr(self, name), _DISTANCES, CaptureError, "metres, e.g. 0.01")
+        check(self, CaptureError, seed=counts(0, 2**32 - 1))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from checks.numbers import check, counts
 from recon.errors import ReconError
 from recon.graphcut import RefineOptions
 from recon.photo_consistency import ZnccOptions
@@ -31,5 +32,4 @@ class ReconOptions:
     zncc: ZnccOptions = field(default_factory=ZnccOptions)
 
     def __post_init__(self):
-        if self.min_cameras < 2:
-            raise ReconError(f"min_cameras {self.min_cameras!r}: must be at least 2")
+        check(self, ReconError, min_cameras=counts(2, 10_000))

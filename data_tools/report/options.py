@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from checks.numbers import Range, between, check, counts
+from data_tools.errors import CaptureError
+
 
 @dataclass(frozen=True)
 class RenderOptions:
@@ -22,6 +25,16 @@ class RenderOptions:
     ambient: float = 0.35
     elevation: float = 40.0
 
+    def __post_init__(self):
+        check(
+            self,
+            CaptureError,
+            size=counts(16, 8192),
+            fov=Range(0, 180, open_low=True, open_high=True),
+            ambient=between(0, 1),
+            elevation=between(-90, 90),
+        )
+
 
 @dataclass(frozen=True)
 class ReportOptions:
@@ -38,3 +51,7 @@ class ReportOptions:
     skeleton_cameras: int = 4
     overlay_cameras: int = 6
     render: RenderOptions = field(default_factory=RenderOptions)
+
+    def __post_init__(self):
+        shown = counts(1, 1000)
+        check(self, CaptureError, frames=shown, skeleton_cameras=shown, overlay_cameras=shown)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import check, counts
 from data_tools.errors import CaptureError
 from data_tools.skeleton.search import (
     RIM_TIE,
@@ -66,8 +67,7 @@ class HullFitOptions:
     up: str = "auto"
 
     def __post_init__(self):
-        if self.headings < 1:
-            raise CaptureError(f"headings {self.headings}: must be >= 1")
+        check(self, CaptureError, headings=counts(1, 360))
         if self.up != "auto" and self.up not in _axis_names():
             raise CaptureError(
                 f"up {self.up!r}: expected auto or one of {', '.join(_axis_names())}"

@@ -85,5 +85,5 @@ def test_a_voxel_off_a_face_is_within_the_tolerance():
 
 @pytest.mark.parametrize("bad", [{"min_views": 0}, {"rounds": 0}, {"tolerance": -1.0}])
 def test_bad_options_are_one_line_errors(bad):
-    with pytest.raises(ReconError, match="SilhouetteOptions"):
+    with pytest.raises(ReconError, match=f"{next(iter(bad))} .*: must be"):
         SilhouetteOptions(**bad)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import between, positive, within
 from tracking.capsules import segment_distances
 from tracking.errors import TrackingError
 from tracking.model import SkinBoneModel
@@ -42,10 +43,8 @@ class ContactOptions:
     tau: float
 
     def __post_init__(self):
-        if not (self.alpha > 0 and np.isfinite(self.alpha)):
-            raise TrackingError(f"alpha_c must be a positive number, not {self.alpha}")
-        if not np.isfinite(self.tau):
-            raise TrackingError(f"tau_c must be a finite distance, not {self.tau}")
+        within("alpha_c", self.alpha, positive(1e7), TrackingError, "1/m")
+        within("tau_c", self.tau, between(-1, 1), TrackingError, "metres")
 
     @classmethod
     def derived(

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import between, positive, within
 from tracking.errors import TrackingError
 from tracking.terms.base import logistic
 
@@ -30,10 +31,8 @@ class ReliabilityOptions:
     tau: float = 0.5
 
     def __post_init__(self):
-        if not (self.alpha > 0 and np.isfinite(self.alpha)):
-            raise TrackingError(f"alpha_p must be a positive number, not {self.alpha}")
-        if not np.isfinite(self.tau):
-            raise TrackingError(f"tau_p must be a finite ZNCC value, not {self.tau}")
+        within("alpha_p", self.alpha, positive(1000), TrackingError, "per unit of ZNCC")
+        within("tau_p", self.tau, between(-1, 1), TrackingError, "a ZNCC value")
 
     def rho(self, zncc: np.ndarray) -> np.ndarray:
         """Eq. 3: ``(M,)`` rho_p in (0, 1) for ZNCC values ``(M,)`` in [-1, 1]."""
