@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from data_tools.capture.load import IMAGE_SUFFIXES, load_calibration, load_capture
-from data_tools.capture.timing import CAPTURE_INFO, write_fps
+from data_tools.capture.timing import CAPTURE_INFO, DEFAULT_FPS, FRAME_RATES, write_fps
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import remove_temporaries
 from data_tools.files.images import read_image, write_image
@@ -129,10 +129,13 @@ def _ingest_videos(root: Path, options: IngestOptions, log) -> list[CameraReport
 def _declare_rate(root: Path, sources: list[CameraSource], log) -> None:
     """capture.json's frame rate from the videos' containers (frame ids are video frame
     numbers, so a --stride spaces them and needs no correction here)."""
-    rates = np.array([s.video.fps for s in sources])
-    if not np.all(np.isfinite(rates) & (rates > 0)):
-        log("ingest: a video declares no frame rate: capture.json not written (25 fps assumed)")
+    if not all(FRAME_RATES.holds(s.video.fps) for s in sources):
+        log(
+            "ingest: a video declares no frame rate of 0.1-10000 fps: capture.json not written "
+            f"({DEFAULT_FPS:g} fps assumed)"
+        )
         return
+    rates = np.array([s.video.fps for s in sources])
     fps = float(np.median(rates))
     if np.ptp(rates) > 0.01 * fps:
         listed = ", ".join(f"{s.name} {s.video.fps:g}" for s in sources)

@@ -19,7 +19,7 @@ import cv2
 import numpy as np
 
 from data_tools.capture.selection import select
-from data_tools.capture.timing import DEFAULT_FPS
+from data_tools.capture.timing import DEFAULT_FPS, FRAME_RATES
 from data_tools.errors import CaptureError
 from data_tools.evaluation.measures import views_of
 from data_tools.files.atomic import temporary_path
@@ -115,8 +115,9 @@ def _fps(run: Run) -> float:
     """Frame numbers per second: track.json's (the rate its motion files use), else the
     capture's, else the default."""
     path = run.out / "track.json"
-    fps = read_json(path).get("fps") if path.is_file() else None
-    if isinstance(fps, (int, float)) and not isinstance(fps, bool) and fps > 0:
+    data = read_json(path) if path.is_file() else None
+    fps = data.get("fps") if isinstance(data, dict) else None
+    if FRAME_RATES.holds(fps):
         return float(fps)
     return run.capture.fps if run.capture else DEFAULT_FPS
 

@@ -20,12 +20,14 @@ relative to the chest.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from data_tools.capture.timing import check_fps
 from data_tools.errors import CaptureError
 from data_tools.files.bvh import BvhMotion, read_bvh
 from data_tools.synth.body import Pose
@@ -163,8 +165,12 @@ class MappedMotion:
 
 
 def read_mocap(path: Path) -> MappedMotion:
-    """Read a BVH clip of a known rig and map it onto the skeleton."""
+    """Read a BVH clip of a known rig and map it onto the skeleton; its frame rate must be
+    one mvcap takes (:data:`~data_tools.capture.timing.FRAME_RATES`)."""
     motion = read_bvh(path)
+    frame_time = motion.frame_time
+    rate = 1.0 / frame_time if frame_time > 0 else math.inf
+    check_fps(f"{path}: Frame Time {frame_time:g} s, a frame rate of", rate)
     return map_motion(motion, find_rig(motion.names, path))
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, replace
 
+from data_tools.capture.timing import check_fps
 from data_tools.errors import CaptureError
 from tracking.model import SkinBoneModel
 from tracking.tracker import TrackOptions
@@ -41,8 +41,8 @@ class TrackSettings:
     glb_zncc: bool = True
 
     def __post_init__(self):
-        if self.fps is not None and not 0 < self.fps < math.inf:
-            raise CaptureError(f"fps {self.fps}: must be positive (frame numbers per second)")
+        if self.fps is not None:
+            check_fps("fps", self.fps)
         if self.bvh_up not in BVH_UP:
             raise CaptureError(f"bvh_up {self.bvh_up!r}: expected one of {', '.join(BVH_UP)}")
         if self.bvh_units not in BVH_UNITS:

@@ -86,7 +86,7 @@ def test_missing_keys_keep_defaults_and_ints_become_floats(tmp_path):
         ("[recon.hull]\nmax_misses = 0.5\n", "recon.hull.max_misses: expected int, got 0.5"),
         ("[track]\nfps = true\n", "track.fps: expected float, got True"),
         ("[track.tracker]\nmethod = 'magic'\n", "track.tracker: unknown method 'magic'"),
-        ("[track]\nfps = -1.0\n", "track: fps -1.0: must be positive"),
+        ("[track]\nfps = -1.0\n", "track: fps -1.0: must be a number in [0.1, 10000]"),
         ("[recon.hull]\nvoxel = 'big'\n", "recon.hull: voxel 'big': expected metres"),
         ("recon = 3\n", "recon: expected a table"),
         ("[track.tracker.contact]\nalpha = 1.0\ntau = 0.01\n", "rho_c is set by alpha_c and tau_c"),
@@ -112,7 +112,6 @@ def test_missing_file_and_folder(tmp_path):
     "options, key",
     [
         (RunOptions(skeleton="../elsewhere/skeleton.json"), "run.skeleton"),
-        (RunOptions(skeleton="/etc/passwd"), "run.skeleton"),
         (RunOptions(logs="../../logs"), "run.logs"),
     ],
 )
@@ -127,7 +126,7 @@ def test_paths_inside_either_directory_are_accepted(tmp_path):
     capture.mkdir()
     inside = RunOptions(skeleton="skeletons/t0.json", logs=str(out / "logs" / "a"))
     check_paths(RunConfig(run=inside), capture, out)
-    # The skeleton may also live in OUT: both directories are allowed for every path.
+    # An absolute skeleton path is the user's choice, e.g. in OUT; the logs may be in either.
     check_paths(RunConfig(run=RunOptions(skeleton=str(out / "s.json"))), capture, out)
 
 
@@ -140,15 +139,19 @@ def test_differences_ignore_the_log_folder_only():
     assert differences(a, c) == ["track.tau_c"]
 
 
-def test_a_skeleton_that_is_a_symbolic_link_in_the_capture_is_accepted(tmp_path):
-    """A link the user put in the capture is theirs to follow, as `track` and `info` do (issue
-    16, item 9); a path written to climb out (``..``) is still refused."""
+def test_a_skeleton_linked_out_of_the_capture_is_refused_an_absolute_path_is_not(tmp_path):
+    """Issue 27, item 21 (which replaces issue 16, item 9): a relative path stays inside the
+    capture with links followed, so a link in the capture that leads out is refused like a
+    path that climbs out; an absolute path is the user's own choice."""
     capture, elsewhere = tmp_path / "capture", tmp_path / "skeletons"
     capture.mkdir()
     elsewhere.mkdir()
     (elsewhere / "t0.json").write_text("{}")
     (capture / "skeleton.json").symlink_to(elsewhere / "t0.json")
-    check_paths(RunConfig(), capture, tmp_path / "out")
+    with pytest.raises(CaptureError, match=r"run\.skeleton = 'skeleton\.json' leads outside"):
+        check_paths(RunConfig(), capture, tmp_path / "out")
     climbing = RunOptions(skeleton="sub/../../skeletons/t0.json")
     with pytest.raises(CaptureError, match=r"run\.skeleton = .* leads outside"):
         check_paths(RunConfig(run=climbing), capture, tmp_path / "out")
+    absolute = RunOptions(skeleton=str(elsewhere / "t0.json"))
+    check_paths(RunConfig(run=absolute), capture, tmp_path / "out")
