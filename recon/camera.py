@@ -16,10 +16,19 @@ from functools import cached_property
 import cv2
 import numpy as np
 
+from checks.numbers import between, within
 from recon.errors import CalibrationError
 
 N_DIST = 8
 _ORTHO_TOL = 1e-4
+# What a calibration may hold, beyond finite: a focal length of 0.001 to 1000 image sizes (a
+# 179-degree lens is 0.004, a 1000 mm lens on 4 um pixels 40); a principal point at most two
+# image sizes outside the image; a camera at most 1e6 of the calibration's unit from the origin
+# (1000 km in metres). Outside them a file holds a wrong unit or garbage, whose projections
+# overflow further on.
+FOCAL_SIZES = (1e-3, 1e3)
+PRINCIPAL_SIZES = 2.0
+MAX_TRANSLATION = 1e6
 
 
 def as_distortion(dist) -> np.ndarray:
@@ -28,6 +37,20 @@ def as_distortion(dist) -> np.ndarray:
     if d.size not in (0, 4, 5, 8):
         raise CalibrationError(f"expected 0, 4, 5 or 8 distortion coefficients, got {d.size}")
     return np.concatenate([d, np.zeros(N_DIST - d.size)])
+
+
+def _check_ranges(where: str, K: np.ndarray, t: np.ndarray, width: int, height: int) -> None:
+    """FOCAL_SIZES, PRINCIPAL_SIZES and MAX_TRANSLATION, in one-line errors naming the value."""
+    size = max(width, height)
+    focal = between(FOCAL_SIZES[0] * size, FOCAL_SIZES[1] * size)
+    fx, fy = float(K[0, 0]), float(K[1, 1])
+    within(f"{where}: focal lengths", (fx, fy), focal, CalibrationError, "pixels")
+    for name, value, extent in (("cx", float(K[0, 2]), width), ("cy", float(K[1, 2]), height)):
+        near = between(-PRINCIPAL_SIZES * extent, (1 + PRINCIPAL_SIZES) * extent)
+        within(f"{where}: {name}", value, near, CalibrationError, f"pixels, image {width}x{height}")
+    distance = float(np.linalg.norm(t))
+    far = between(0, MAX_TRANSLATION)
+    within(f"{where}: |t|", distance, far, CalibrationError, "the calibration's unit")
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +103,7 @@ class Camera:
             raise CalibrationError(
                 f"{where}: image size {self.width}x{self.height} is not positive"
             )
+        _check_ranges(where, K, t, int(self.width), int(self.height))
         for key, value in (("K", K), ("R", R), ("t", t), ("dist", dist)):
             value.setflags(write=False)
             object.__setattr__(self, key, value)

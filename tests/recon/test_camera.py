@@ -104,7 +104,8 @@ def test_invalid_cameras_are_refused(change, message):
 
 
 def test_a_pickled_camera_leaves_its_caches_behind():
-    cam = Camera("c", K, STRONG, np.eye(3), [0, 0, 2.0], 64, 48)
+    small = np.diag([0.1, 0.1, 1.0]) @ K  # K of the 640x480 cameras, for a 64x48 image
+    cam = Camera("c", small, STRONG, np.eye(3), [0, 0, 2.0], 64, 48)
     rays = cam.pixel_grid_rays
     copy = pickle.loads(pickle.dumps(cam))
     assert "pixel_grid_rays" not in copy.__dict__
