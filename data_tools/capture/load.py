@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from checks.files import inside
 from data_tools.capture.timing import DEFAULT_FPS, read_fps
 from data_tools.errors import CaptureError
 from data_tools.files.images import read_image
@@ -130,7 +131,9 @@ def load_capture(root: Path, with_skeleton: bool = True) -> Capture:
         for frame in (frames[0], frames[-1]):
             _check_header(image_paths[cam.name][frame], cam)
     path = root / "skeleton.json"
-    skeleton = read_skeleton(path) if with_skeleton and path.exists() else None
+    skeleton = None
+    if with_skeleton and path.exists():  # a link out of the capture is refused, as in `run`
+        skeleton = read_skeleton(inside(root, path.name, CaptureError, str(path)))
     fps = read_fps(root)
     return Capture(
         root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths, fps

@@ -11,6 +11,7 @@ import os
 import shutil
 from pathlib import Path
 
+from checks.files import inside
 from data_tools.errors import CaptureError
 from data_tools.ingest.options import ImportOptions
 from data_tools.ingest.video import find_video, video_info
@@ -58,7 +59,8 @@ def import_opencv(src: Path, out: Path, options: ImportOptions | None = None) ->
 
 
 def calibration_path(src: Path, pattern: str, cam: str) -> Path:
-    """``src / pattern`` with ``{cam}`` replaced by the camera name; it must stay inside ``src``."""
+    """``src / pattern`` with ``{cam}`` replaced by the camera name; a relative pattern must
+    stay inside ``src`` (:func:`checks.files.inside`)."""
     try:
         relative = pattern.format(cam=cam)
     except (KeyError, IndexError, ValueError, AttributeError) as exc:
@@ -66,10 +68,7 @@ def calibration_path(src: Path, pattern: str, cam: str) -> Path:
             f"--calibration {pattern!r}: not a path pattern ({type(exc).__name__}: {exc}); "
             "{cam} is the only placeholder"
         ) from None
-    path = src / relative
-    if not path.resolve().is_relative_to(src.resolve()):
-        raise CaptureError(f"--calibration {pattern!r}: the path must stay inside {src}")
-    return path
+    return inside(src, relative, CaptureError, f"--calibration {pattern!r}")
 
 
 def place(source: Path, target: Path, link: bool) -> None:

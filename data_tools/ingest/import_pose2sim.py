@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from checks.files import inside
 from data_tools.errors import CaptureError
 from data_tools.ingest.import_opencv import place
 from data_tools.ingest.video import VIDEO_SUFFIXES, video_info
@@ -29,8 +30,9 @@ def import_pose2sim(
     """Write ``out/calibration`` (COLMAP text, metres) and ``out/videos``; returns the camera
     names (the videos' stems) and one note per camera whose size was taken from its video."""
     src, out = Path(src), Path(out)
+    path = inside(src, calibration, CaptureError, f"--calibration {calibration!r}")
     try:
-        cameras = read_pose2sim_toml(src / calibration)
+        cameras = read_pose2sim_toml(path)
     except CalibrationError as exc:
         raise CaptureError(str(exc)) from None
     videos = _videos(src / "videos")

@@ -6,6 +6,7 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from checks.files import inside
 from data_tools.capture.selection import parse_slice
 from data_tools.errors import CaptureError
 from data_tools.files import toml
@@ -20,8 +21,10 @@ class RunOptions:
     Attributes:
         frames: Python slice over the capture's frames (``None``: all); it must keep the first
             frame, which skeleton.json describes and the tracker starts from.
-        skeleton: the skeleton file, relative to the capture (default ``skeleton.json``).
-        logs: the folder of the run logs, relative to OUT (default ``logs``).
+        skeleton: the skeleton file, relative to the capture (default ``skeleton.json``), which
+            it must stay inside with links followed, or an absolute path.
+        logs: the folder of the run logs, relative to OUT (default ``logs``), inside the
+            capture or OUT.
     """
 
     frames: str | None = None
@@ -87,17 +90,15 @@ def read_config(path: Path, capture_root: Path, out: Path) -> RunConfig:
 
 
 def check_paths(config: RunConfig, capture_root: Path, out: Path) -> None:
-    """Refuse a path of ``config`` that leads outside both the capture and OUT. The paths are
-    compared as written (``..`` removed, links not followed): a symbolic link the user put in
-    the capture, such as skeleton.json, is theirs to follow, as `mvcap track` and `info` do."""
+    """Refuse a path of ``config`` that leads where it may not: the skeleton, an input, as
+    every input named relative to a folder (:func:`checks.files.inside`: a relative path stays
+    inside the capture with links followed, an absolute one is the user's); the logs folder,
+    an output, written as it is named (``..`` removed), inside the capture or OUT."""
+    skeleton = config.run.skeleton
+    inside(capture_root, skeleton, CaptureError, f"run.skeleton = {skeleton!r}")
     roots = [Path(os.path.abspath(capture_root)), Path(os.path.abspath(out))]
-    named = {
-        "run.skeleton": (config.run.skeleton, roots[0]),
-        "run.logs": (config.run.logs, roots[1]),
-    }
-    for key, (value, base) in named.items():
-        path = Path(os.path.normpath(base / value))
-        if not any(path == root or root in path.parents for root in roots):
-            raise CaptureError(
-                f"{key} = {value!r} leads outside the capture and the output directory"
-            )
+    logs = Path(os.path.normpath(roots[1] / config.run.logs))
+    if not any(logs == root or root in logs.parents for root in roots):
+        raise CaptureError(
+            f"run.logs = {config.run.logs!r} leads outside the capture and the output directory"
+        )
