@@ -20,14 +20,14 @@ relative to the chest.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from data_tools.capture.timing import check_fps
+from checks.numbers import between, within
+from data_tools.capture.timing import FRAME_RATES
 from data_tools.errors import CaptureError
 from data_tools.files.bvh import BvhMotion, read_bvh
 from data_tools.synth.body import Pose
@@ -168,9 +168,8 @@ def read_mocap(path: Path) -> MappedMotion:
     """Read a BVH clip of a known rig and map it onto the skeleton; its frame rate must be
     one mvcap takes (:data:`~data_tools.capture.timing.FRAME_RATES`)."""
     motion = read_bvh(path)
-    frame_time = motion.frame_time
-    rate = 1.0 / frame_time if frame_time > 0 else math.inf
-    check_fps(f"{path}: Frame Time {frame_time:g} s, a frame rate of", rate)
+    frame_times = between(1 / FRAME_RATES.high, 1 / FRAME_RATES.low)
+    within(f"{path}: Frame Time", motion.frame_time, frame_times, CaptureError, "seconds")
     return map_motion(motion, find_rig(motion.names, path))
 
 
