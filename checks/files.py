@@ -30,6 +30,7 @@ LIMITS = {
     "image": 1024 * MIB,
     "mesh": 4096 * MIB,  # PLY
     "model": 4096 * MIB,  # a COLMAP model's files (points3D grows with the scene)
+    "arrays": 4096 * MIB,  # OUT's .npz: visibility per vertex and camera, eval's distances
 }
 _NOT_REGULAR = {
     stat.S_IFDIR: "a folder",

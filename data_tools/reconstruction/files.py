@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from checks.files import opened
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import write_bytes
 from data_tools.files.digest import folder_digests
@@ -103,8 +104,10 @@ def read_visibility(path: Path) -> tuple[np.ndarray, np.ndarray]:
     Never unpickles: a file holding Python objects raises :class:`PickledData`.
     """
     try:
-        with np.load(path, allow_pickle=False) as vis:
+        with opened(path, "arrays", CaptureError) as fh, np.load(fh, allow_pickle=False) as vis:
             cameras, visibility = vis["cameras"], vis["visibility"]
+    except CaptureError:
+        raise
     except ValueError as exc:
         if "pickle" in str(exc):
             raise PickledData(

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from checks.files import opened
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
 from data_tools.evaluation.evaluate import DISTANCES
@@ -166,7 +167,9 @@ def read_eval(path: Path) -> dict:
 def read_distances(path: Path, frame: str) -> np.ndarray | None:
     """One frame's array of OUT/eval_distances.npz; ``None`` where the file has none."""
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with opened(path, "arrays", CaptureError) as fh, np.load(fh, allow_pickle=False) as data:
             return data[frame] if frame in data.files else None
+    except CaptureError:
+        raise
     except (OSError, ValueError) as exc:
         raise CaptureError(f"{path}: not a distances file of `mvcap eval` ({exc})") from None
