@@ -121,7 +121,7 @@ def _check(path: Path, info: os.stat_result, kind: str | None, error, what: str)
     limit = None if kind is None else LIMITS[kind]
     if limit is not None and info.st_size > limit:
         raise error(
-            f"{path}: {_mib(info.st_size)}, more than a {kind} file may hold ({_mib(limit)})"
+            f"{path}: {_mib(info.st_size)}, over the {_mib(limit)} limit of {kind} files"
         )
 
 

@@ -55,8 +55,7 @@ def video_info(path: Path) -> VideoInfo:
     so the frames are counted by grabbing through the file once (remembered per file version).
     """
     path = Path(path)
-    if not path.is_file():
-        raise CaptureError(f"{path}: video not found")
+    regular_file(path, None, CaptureError, "video")
     stat = path.stat()
     return _video_info(path.resolve(), stat.st_mtime_ns, stat.st_size)
 
