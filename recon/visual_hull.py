@@ -45,7 +45,7 @@ class HullOptions:
     """Options of :func:`visual_hull`.
 
     Attributes:
-        voxel: finest voxel edge in metres, or ``"auto"`` (default): ``pixels_per_voxel`` times
+        voxel: finest voxel edge in metres (at most 1000), or ``"auto"`` (default): ``pixels_per_voxel`` times
             the median over the cameras of their pixel footprint at the subject (distance from
             the camera centre to the subject divided by the focal length; the subject is where
             the viewing rays through the silhouettes' centroids meet), but no finer than a
@@ -66,7 +66,7 @@ class HullOptions:
 
     def __post_init__(self):
         voxel = self.voxel
-        if voxel != "auto" and (isinstance(voxel, (str, bool)) or not 0 < float(voxel) < math.inf):
+        if voxel != "auto" and (isinstance(voxel, (str, bool)) or not 0 < float(voxel) <= 1000):
             raise ReconError(
                 f"voxel {voxel!r}: expected metres (a positive size, e.g. 0.01) or auto"
             )
