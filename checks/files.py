@@ -120,9 +120,7 @@ def _check(path: Path, info: os.stat_result, kind: str | None, error, what: str)
         raise error(f"{path}: is {found}, not a regular {what}")
     limit = None if kind is None else LIMITS[kind]
     if limit is not None and info.st_size > limit:
-        raise error(
-            f"{path}: {_mib(info.st_size)}, over the {_mib(limit)} limit of {kind} files"
-        )
+        raise error(f"{path}: {_mib(info.st_size)}, over the {_mib(limit)} limit of {kind} files")
 
 
 def _mib(size: int) -> str:

@@ -33,11 +33,13 @@ class Range:
         return above and below
 
     def __str__(self) -> str:
-        kind = "a whole number" if self.whole else "a number"
+        kind, low, high = "a number", f"{self.low:g}", f"{self.high:g}"
+        if self.whole:
+            kind, low, high = "a whole number", str(self.low), str(self.high)
         if self.high == math.inf:
-            return f"{kind} {'>' if self.open_low else '>='} {self.low:g}"
+            return f"{kind} {'>' if self.open_low else '>='} {low}"
         left, right = "(" if self.open_low else "[", ")" if self.open_high else "]"
-        return f"{kind} in {left}{self.low:g}, {self.high:g}{right}"
+        return f"{kind} in {left}{low}, {high}{right}"
 
 
 def between(low: float, high: float, whole: bool = False) -> Range:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from checks.files import read_bytes
+from recon.camera import MAX_TRANSLATION
 from recon.errors import ReconError
 from recon.mesh import Mesh
 
@@ -283,6 +284,6 @@ def _to_mesh(tables: dict) -> Mesh:
         normals = np.stack([vertex[a] for a in _NORMAL], axis=1).astype(np.float64)
     skip = {*_POSITION, *_NORMAL}
     attributes = {k: np.array(v) for k, v in vertex.items() if k not in skip}
-    if not np.isfinite(vertices).all():
-        raise ValueError("non-finite vertex positions")
+    if not np.all(np.abs(vertices) <= MAX_TRANSLATION):  # NaN fails too
+        raise ValueError(f"vertex positions not finite or beyond {MAX_TRANSLATION:g}")
     return Mesh(vertices, faces, normals, attributes)

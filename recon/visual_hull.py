@@ -45,12 +45,12 @@ class HullOptions:
     """Options of :func:`visual_hull`.
 
     Attributes:
-        voxel: finest voxel edge in metres (at most 1000), or ``"auto"`` (default): ``pixels_per_voxel`` times
+        voxel: finest voxel edge in metres, or ``"auto"`` (default): ``pixels_per_voxel`` times
             the median over the cameras of their pixel footprint at the subject (distance from
             the camera centre to the subject divided by the focal length; the subject is where
             the viewing rays through the silhouettes' centroids meet), but no finer than a
             256th of the subject's longest side and coarse enough for the memory the caller
-            allows; in the calibration's unit, whatever it is.
+            allows; in the calibration's unit, whatever it is (at most 1000 of it).
         pixels_per_voxel: image pixels per voxel edge for ``voxel="auto"``; default 3.
         max_misses: k, how many silhouettes (of the cameras that see it) a point may fall
             outside and still be kept, for noisy masks; default 0.

@@ -37,6 +37,7 @@ from tracking.skeleton import Skeleton
 ROTATION_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 _LEAF_TAIL = 0.25
+MAX_VALUE = 1e6  # of an OFFSET or channel value read: 10 km in centimetres, 1e6 degrees
 
 
 def write_bvh(
@@ -201,6 +202,8 @@ def _parse(tokens: list[str]) -> BvhMotion:
     if values.size != n_frames * width:
         raise ValueError(f"{values.size} motion values for {n_frames} frames of {width} channels")
     offsets = np.array(offsets, dtype=np.float64).reshape(-1, 3)
+    if not all(np.all(np.abs(a) <= MAX_VALUE) for a in (offsets, values)):  # NaN fails too
+        raise ValueError(f"an OFFSET or channel value is not a number of size <= {MAX_VALUE:g}")
     rotations, positions = _forward(parents, offsets, channels, values.reshape(n_frames, width))
     return BvhMotion(names, np.array(parents), frame_time, positions, offsets, rotations)
 

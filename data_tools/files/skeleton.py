@@ -5,12 +5,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from checks.numbers import between, within
 from data_tools.errors import CaptureError
 from data_tools.files.jsonio import read_json, write_json
 from tracking.errors import SkeletonError
 from tracking.skeleton import Skeleton
 
 _UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+_PLACES = between(-1e6, 1e6)  # in the file's units: a joint 1000 km away is not a body's
 
 
 def read_skeleton(path: Path) -> Skeleton:
@@ -42,6 +44,7 @@ def skeleton_from_dict(data) -> Skeleton:
             raise SkeletonError(f"joint {joint['name']!r} needs a 'position' of 3 numbers")
         if not all(math.isfinite(v) for v in position):
             raise SkeletonError(f"joint {joint['name']!r} has a NaN or infinite position")
+        within(f"joint {joint['name']!r} position", tuple(position), _PLACES, SkeletonError, units)
         parent = joint.get("parent")
         if parent is not None and not isinstance(parent, str):
             raise SkeletonError(f"joint {joint['name']!r}: 'parent' must be a joint name or null")

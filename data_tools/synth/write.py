@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from checks.numbers import counts, within
 from data_tools.capture.load import load_capture
 from data_tools.capture.selection import select
 from data_tools.capture.summary import capture_summary
@@ -31,6 +32,7 @@ def synthesise(
     ground-truth statistics."""
     if not 2 <= options["n_cameras"] <= 200:
         raise CaptureError(f"--cameras {options['n_cameras']}: use 2 to 200 cameras")
+    within("--seed", options["seed"], counts(0, 2**32 - 1), CaptureError)
     scene = make_scene(name, **options)
     picked = select(range(len(scene.frame_ids)), frames)
     step = picked[1] - picked[0] if len(picked) > 1 else 1
