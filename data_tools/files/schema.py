@@ -28,13 +28,16 @@ from pydantic import model_validator as _model_validator
 
 from data_tools.errors import CaptureError
 from data_tools.files.jsonio import read_json
+from recon.camera import MAX_TRANSLATION
 
 FrameId = Annotated[str, Field(strict=True, pattern=r"^\d+$")]
 Text = Annotated[str, Field(strict=True)]
 Count = Annotated[int, Field(strict=True, ge=0)]
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 Digest = Annotated[str, Field(strict=True, pattern=r"^[0-9a-f]{64}$")]
-Point = tuple[Number, Number, Number]
+# a joint's coordinate, metres, as near the origin as a camera may be
+Coordinate = Annotated[Number, Field(ge=-MAX_TRANSLATION, le=MAX_TRANSLATION)]
+Point = tuple[Coordinate, Coordinate, Coordinate]
 M = TypeVar("M", bound=BaseModel)
 
 

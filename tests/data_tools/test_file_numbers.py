@@ -1,6 +1,6 @@
 """Numbers read from a user's files and flags outside the options classes, finite and in range
-(issue 27, beyond the list): a BVH clip's values, a skeleton's joints, a mesh's vertices and
-synth's --seed."""
+(issue 27, beyond the list): a BVH clip's values, a skeleton's joints, a mesh's vertices, a
+track's joints and synth's --seed."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import pytest
 from data_tools.cli import main
 from data_tools.errors import CaptureError
 from data_tools.files.bvh import read_bvh
+from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import skeleton_from_dict
+from data_tools.files.track import read_track
 from recon.mesh import Mesh
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
 from tracking.errors import SkeletonError
@@ -60,3 +62,10 @@ def test_a_negative_seed_is_one_line(tmp_path, capfd):
     errors = capfd.readouterr().err.strip().splitlines()
     assert errors == ["mvcap synth: error: --seed -1: must be a whole number in [0, 4294967295]"]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_tracked_joint_a_thousand_kilometres_away_is_refused(tmp_path):
+    frames = [{"frame": "000000", "positions": [[0.0, 1e300, 0.0]]}]
+    write_json(tmp_path / "track.json", {"joints": ["root"], "parents": [-1], "frames": frames})
+    with pytest.raises(CaptureError, match=r"positions\.0\.1: Input should be less than or equal"):
+        read_track(tmp_path / "track.json")
