@@ -175,7 +175,7 @@ def test_report_without_eval_or_capture_shows_the_meshes(synthetic, tmp_path, ca
     capsys.readouterr()
     for args, message in (
         ([str(tmp_path / "nowhere")], "output directory not found"),
-        ([str(out), "--frames", "0"], "--frames 0: must be at least 1"),
+        ([str(out), "--frames", "0"], "--frames 0: must be a whole number in [1, 1000]"),
     ):
         assert main(["report", *args]) == 1
         err = capsys.readouterr().err.strip().splitlines()
