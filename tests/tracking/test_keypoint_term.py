@@ -165,9 +165,9 @@ def test_keypoints_hold_a_limb_the_surface_lost(apart):
 
 
 def test_keypoints_are_checked():
-    with pytest.raises(TrackingError, match=r"keypoints\.weight"):
+    with pytest.raises(TrackingError, match=r"weight -1: must be"):
         KeypointOptions(weight=-1)
-    with pytest.raises(TrackingError, match=r"keypoints\.robust"):
+    with pytest.raises(TrackingError, match=r"robust nan: must be"):
         KeypointOptions(robust=float("nan"))
     with pytest.raises(TrackingError, match="positive focal"):
         KeypointViews(np.eye(3)[None], np.zeros((1, 3)), np.zeros((1, 2)))

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import between, check, positive
 from tracking.errors import TrackingError
 from tracking.keypoints import KeypointFrame, KeypointViews, Markers
 from tracking.pose import Pose, PoseSpace, skew
@@ -59,16 +60,14 @@ class KeypointOptions:
     floor_px: float = 1.0
 
     def __post_init__(self):
-        checks = {
-            "weight": self.weight >= 0,
-            "min_confidence": 0 <= self.min_confidence <= 1,
-            "robust": self.robust > 0,
-            "floor_px": self.floor_px > 0,
-        }
-        for name, ok in checks.items():
-            value = getattr(self, name)
-            if not (ok and np.isfinite(value)):
-                raise TrackingError(f"keypoints.{name} {value!r}: out of range")
+        check(
+            self,
+            TrackingError,
+            weight=between(0, 1e6),
+            min_confidence=between(0, 1),
+            robust=positive(1000),
+            floor_px=positive(1000),
+        )
 
 
 @dataclass(frozen=True)
