@@ -18,8 +18,8 @@ class Range:
     """The finite numbers from ``low`` to ``high``; ``open_low``/``open_high`` leave the end out,
     ``whole``: integers only."""
 
-    low: float = -math.inf
-    high: float = math.inf
+    low: float
+    high: float
     open_low: bool = False
     open_high: bool = False
     whole: bool = False
@@ -36,18 +36,16 @@ class Range:
         kind, low, high = "a number", f"{self.low:g}", f"{self.high:g}"
         if self.whole:
             kind, low, high = "a whole number", str(self.low), str(self.high)
-        if self.high == math.inf:
-            return f"{kind} {'>' if self.open_low else '>='} {low}"
         left, right = "(" if self.open_low else "[", ")" if self.open_high else "]"
         return f"{kind} in {left}{low}, {high}{right}"
 
 
-def between(low: float, high: float, whole: bool = False) -> Range:
+def between(low: float, high: float) -> Range:
     """``[low, high]``."""
-    return Range(low, high, whole=whole)
+    return Range(low, high)
 
 
-def positive(high: float = math.inf) -> Range:
+def positive(high: float) -> Range:
     """``(0, high]``."""
     return Range(0.0, high, open_low=True)
 

@@ -38,7 +38,7 @@ def read_fps(root: Path) -> float | None:
         return None
     data = read_json(path)
     if not isinstance(data, dict) or "fps" not in data:
-        raise CaptureError(f'{path}: expected {{"fps": frames per second}}, got {data!r}'[:200])
+        raise CaptureError(f'{path}: expected {{"fps": frames per second}}, got {data!r:.100}')
     return check_fps(f"{path}: fps", data["fps"])
 
 
