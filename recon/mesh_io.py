@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from checks.files import read_bytes
+from recon.camera import MAX_TRANSLATION
 from recon.errors import ReconError
 from recon.mesh import Mesh
 
@@ -109,10 +111,7 @@ def write_ply(path: Path, mesh: Mesh) -> None:
 def read_ply(path: Path) -> Mesh:
     """Read a triangle mesh with its normals (``nx ny nz``) and other vertex properties."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise MeshFormatError(f"{path}: cannot read ({exc.strerror})") from None
+    data = read_bytes(path, "mesh", MeshFormatError, "mesh")
     try:
         return _parse(data)
     except (ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
@@ -285,6 +284,6 @@ def _to_mesh(tables: dict) -> Mesh:
         normals = np.stack([vertex[a] for a in _NORMAL], axis=1).astype(np.float64)
     skip = {*_POSITION, *_NORMAL}
     attributes = {k: np.array(v) for k, v in vertex.items() if k not in skip}
-    if not np.isfinite(vertices).all():
-        raise ValueError("non-finite vertex positions")
+    if not np.all(np.abs(vertices) <= MAX_TRANSLATION):  # NaN fails too
+        raise ValueError(f"vertex positions not finite or beyond {MAX_TRANSLATION:g}")
     return Mesh(vertices, faces, normals, attributes)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from checks.numbers import check, counts, positive
 from recon.camera import Camera
 from recon.errors import ReconError
 from recon.mesh import Mesh
@@ -49,7 +50,7 @@ class HullOptions:
             the camera centre to the subject divided by the focal length; the subject is where
             the viewing rays through the silhouettes' centroids meet), but no finer than a
             256th of the subject's longest side and coarse enough for the memory the caller
-            allows; in the calibration's unit, whatever it is.
+            allows; in the calibration's unit, whatever it is (at most 1000 of it).
         pixels_per_voxel: image pixels per voxel edge for ``voxel="auto"``; default 3.
         max_misses: k, how many silhouettes (of the cameras that see it) a point may fall
             outside and still be kept, for noisy masks; default 0.
@@ -65,14 +66,17 @@ class HullOptions:
 
     def __post_init__(self):
         voxel = self.voxel
-        if voxel != "auto" and (isinstance(voxel, (str, bool)) or not 0 < float(voxel) < math.inf):
+        if voxel != "auto" and (isinstance(voxel, (str, bool)) or not 0 < float(voxel) <= 1000):
             raise ReconError(
                 f"voxel {voxel!r}: expected metres (a positive size, e.g. 0.01) or auto"
             )
-        if not 0 < self.pixels_per_voxel < math.inf:
-            raise ReconError(f"pixels_per_voxel {self.pixels_per_voxel!r}: must be positive")
-        if self.max_misses < 0:
-            raise ReconError(f"max_misses {self.max_misses!r}: must be >= 0")
+        check(
+            self,
+            ReconError,
+            pixels_per_voxel=positive(1000),
+            max_misses=counts(0, 10_000),
+            min_views=counts(1, 10_000),
+        )
 
 
 @dataclass(frozen=True, eq=False)

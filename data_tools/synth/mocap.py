@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from checks.numbers import between, within
+from data_tools.capture.timing import FRAME_RATES
 from data_tools.errors import CaptureError
 from data_tools.files.bvh import BvhMotion, read_bvh
 from data_tools.synth.body import Pose
@@ -163,8 +165,11 @@ class MappedMotion:
 
 
 def read_mocap(path: Path) -> MappedMotion:
-    """Read a BVH clip of a known rig and map it onto the skeleton."""
+    """Read a BVH clip of a known rig and map it onto the skeleton; its frame rate must be
+    one mvcap takes (:data:`~data_tools.capture.timing.FRAME_RATES`)."""
     motion = read_bvh(path)
+    frame_times = between(1 / FRAME_RATES.high, 1 / FRAME_RATES.low)
+    within(f"{path}: Frame Time", motion.frame_time, frame_times, CaptureError, "seconds")
     return map_motion(motion, find_rig(motion.names, path))
 
 

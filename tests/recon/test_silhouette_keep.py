@@ -152,5 +152,5 @@ def test_the_default_refinement_gives_back_a_hand_the_cut_takes(rendered):
 
 @pytest.mark.parametrize("bad", [{"min_views": 0}, {"rounds": 0}, {"tolerance": -1.0}])
 def test_bad_options_are_one_line_errors(bad):
-    with pytest.raises(ReconError, match="SilhouetteOptions"):
+    with pytest.raises(ReconError, match=f"{next(iter(bad))} .*: must be"):
         SilhouetteOptions(**bad)
