@@ -102,10 +102,8 @@ def triangulate(
     swapped = np.zeros(len(cameras), bool)
     if mirror is not None:
         mirror = np.asarray(mirror, dtype=np.int64)
-        for view in range(len(cameras)):
-            swapped[view] = _mirrored_fits_better(views, uv, confidence, mirror, view)
-        uv = np.where(swapped[:, None, None], uv[:, mirror], uv)
-        confidence = np.where(swapped[:, None], confidence[:, mirror], confidence)
+        swapped = _mirror_choice(views, uv, confidence, mirror)
+        uv, confidence = _read(uv, confidence, mirror, swapped)
     points, inliers = _robust_points(views, uv, confidence)
     errors = reprojection_errors(cameras, points, uv)
     return Triangulated(points, inliers, errors, swapped)
@@ -180,13 +178,43 @@ def _diagonals(cameras: Sequence[Camera]) -> np.ndarray:
     return np.array([float(np.hypot(cam.width, cam.height)) for cam in cameras])
 
 
-def _mirrored_fits_better(views: _Views, uv, confidence, mirror, view) -> bool:
-    """Whether the ``view``'s mirrored labels re-project closer to the points the other views
-    give than its own (errors capped at the inlier distance, so that one lost keypoint does
-    not decide)."""
+def _read(uv, confidence, mirror, swapped) -> tuple[np.ndarray, np.ndarray]:
+    """The detections with the views ``swapped`` ``(V,) bool`` read mirrored."""
+    uv = np.where(swapped[:, None, None], uv[:, mirror], uv)
+    return uv, np.where(swapped[:, None], confidence[:, mirror], confidence)
+
+
+def _mirror_choice(views: _Views, uv, confidence, mirror) -> np.ndarray:
+    """``(V,) bool``: the views to read mirrored. One view at a time, the one whose mirrored
+    labels agree with the other views (as read so far) by the most over its own, until none
+    does: judged against the others as detected, a view was mirrored wherever most of the
+    others were (two of four views from behind, read mirrored, made every view mirrored).
+    Then, were more than half the views mirrored, all are read the other way (the same body
+    with every label swapped: the detector reads most views right); half and half, the more
+    confident views keep their labels."""
+    swapped = np.zeros(len(views.cameras), bool)
+    for _ in range(len(swapped)):
+        read = _read(uv, confidence, mirror, swapped)
+        gains = [_mirror_gain(views, *read, mirror, v) for v in range(len(swapped))]
+        best = int(np.argmax(gains))
+        if gains[best] <= 0:
+            break
+        swapped[best] = not swapped[best]
+    half = 2 * swapped.sum() == len(swapped)
+    if 2 * swapped.sum() > len(swapped) or (
+        half and confidence[swapped].mean() > confidence[~swapped].mean()
+    ):
+        swapped = ~swapped
+    return swapped
+
+
+def _mirror_gain(views: _Views, uv, confidence, mirror, view) -> float:
+    """How much closer the ``view``'s labels read the other way re-project to the points the
+    other views give than as they are read (errors capped at the inlier distance, so that one
+    lost keypoint does not decide); 0 with fewer than two other views."""
     others = [v for v in range(len(views.cameras)) if v != view]
     if len(others) < 2:
-        return False
+        return 0.0
     points, _ = _robust_points(views.subset(others), uv[others], confidence[others])
     cap = views.inlier_px[view]
     used = confidence[view] >= views.options.min_confidence
@@ -195,7 +223,7 @@ def _mirrored_fits_better(views: _Views, uv, confidence, mirror, view) -> bool:
         error = reprojection_errors([views.cameras[view]], points, uv[view, labels][None])[0]
         ok = used[labels] & np.isfinite(error)
         cost.append(np.minimum(error[ok], cap).sum() + cap * (~ok).sum())
-    return bool(cost[1] < cost[0])
+    return float(cost[0] - cost[1])
 
 
 def _robust_points(views: _Views, uv, confidence) -> tuple[np.ndarray, np.ndarray]:

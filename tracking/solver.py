@@ -31,12 +31,17 @@ class ConvergenceCriteria:
         step: stop once no joint moves farther than this in an outer iteration, in units of
             the mesh resolution (the model's median edge).
         lm_iterations: accepted Levenberg-Marquardt steps per correspondence refresh.
+        stall: stop once this many refreshes in a row leave the lowest energy so far lower by
+            less than ``relative_energy``, keeping the pose of the lowest: the correspondences
+            then cycle between sets (an ICP limit cycle; on the Pose2Sim demo's four-camera
+            meshes 9 of 50 frames alternated between two energies 0.04 % apart until the cap).
     """
 
     max_iteration: int = 30
     relative_energy: float = 1e-6
     step: float = 0.1
     lm_iterations: int = 2
+    stall: int = 3
 
     def __post_init__(self):
         check(
@@ -46,6 +51,7 @@ class ConvergenceCriteria:
             relative_energy=between(0, 1),
             step=between(0, 100),
             lm_iterations=counts(1, 1000),
+            stall=counts(1, 10_000),
         )
 
     @classmethod
@@ -118,6 +124,7 @@ def fit(
     timings = timings or Timings()
     energy = _refresh(terms, pose)
     damping, lm_steps = lm.initial_damping, 0
+    lowest, stalled = (energy, pose), 0
     for iteration in range(1, criteria.max_iteration + 1):
         new_pose, damping, steps = _lm_inner(terms, space, pose, damping, criteria, lm, timings)
         lm_steps += steps
@@ -128,6 +135,11 @@ def fit(
         energy = new_energy
         if steps == 0 or settled or moved <= criteria.step:
             return FitResult(pose, energy, iteration, lm_steps, True)
+        stalled = 0 if energy < lowest[0] * (1 - criteria.relative_energy) else stalled + 1
+        if stalled == 0:
+            lowest = (energy, pose)
+        elif stalled >= criteria.stall:
+            return FitResult(lowest[1], _refresh(terms, lowest[1]), iteration, lm_steps, True)
     return FitResult(pose, energy, criteria.max_iteration, lm_steps, False)
 
 

@@ -46,9 +46,9 @@ class DetectorModel:
     re-projection errors of each frame's keypoints triangulated from all four cameras), a
     little worse where a figure is uncertain: noise 0.31 % per axis on the Pose2Sim demo and
     0.18 % on uu (a four-view triangulation absorbs about a fifth of it, so 0.4 %); gross
-    errors (over 5 %) 0.2 % and 0 % (1 %); lost keypoints 3.6 % and 8.3 % (6 %); a view read
-    mirrored at 6 % of the demo's frames and none of uu's (6 %; from behind, a coin flip: the
-    detector cannot tell a back from a front).
+    errors (over 5 %) 0.2 % and 0 % (1 %); lost keypoints 3.6 % and 8.3 % (6 %); views read
+    mirrored: the demo's cam02, which has the subject's back for much of the take, at 12 of
+    its 50 frames, no other view of either recording at any (so 25 % from behind, 1 % else).
 
     Attributes:
         noise: standard deviation of a keypoint's position per axis.
@@ -64,8 +64,8 @@ class DetectorModel:
     lost: float = 0.06
     gross: float = 0.01
     gross_share: float = 0.08
-    swapped: float = 0.06
-    from_behind: float = 0.5
+    swapped: float = 0.01
+    from_behind: float = 0.25
     seed: int = 0
 
 

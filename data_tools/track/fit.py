@@ -7,7 +7,10 @@ synthetic scenes: spans 0.91-0.94 of the mesh's, 62-100 % of the joints inside t
 3 cm voxel, the rest within 20 cm of it):
 
 * scale: the span (bounding-box diagonal) of the joints against the mesh's, in
-  ``SPAN_RATIO``; a skeleton whose units are off by 10x or more falls outside;
+  ``SPAN_RATIO``; a skeleton whose units are off by 10x or more falls outside. The mesh's span
+  is its connected part nearest the joints' centre: a hull of four cameras has phantom parts as
+  large as the body around it (a CMU window through four cameras: five parts of 1.5-1.8 m, the
+  whole 7.1 m);
 * place: at least ``MIN_SHARE`` of the joints inside the mesh or within ``NEAR`` of its span
   from its surface (thin limbs may be missing from a hull).
 """
@@ -20,6 +23,7 @@ import numpy as np
 import open3d as o3d
 
 from data_tools.errors import CaptureError
+from data_tools.track.observations import connected_parts
 from recon.mesh import Mesh
 from tracking.skeleton import Skeleton
 
@@ -33,7 +37,7 @@ def check_fit(skeleton: Skeleton, mesh: Mesh, path: Path) -> None:
     ``mesh`` read from ``path``."""
     joints = np.asarray(skeleton.positions, dtype=np.float64)
     span = _span(joints)
-    mesh_span = _span(mesh.vertices)
+    mesh_span = _span(_nearest_part(mesh, joints.mean(axis=0)))
     if not SPAN_RATIO[0] * mesh_span <= span <= SPAN_RATIO[1] * mesh_span:
         raise CaptureError(
             f"skeleton.json does not fit the first mesh {path}: its joints span {span:.3g} m, "
@@ -50,6 +54,13 @@ def check_fit(skeleton: Skeleton, mesh: Mesh, path: Path) -> None:
             f"{MIN_SHARE:.0%} must (joints around {centre}, mesh around {mesh_centre}: is the "
             "skeleton in the calibration's world frame?)"
         )
+
+
+def _nearest_part(mesh: Mesh, point: np.ndarray) -> np.ndarray:
+    """The vertices of ``mesh``'s connected part (through its faces) nearest ``point (3,)``."""
+    labels = connected_parts(mesh)
+    nearest = int(np.argmin(np.linalg.norm(mesh.vertices - point, axis=1)))
+    return mesh.vertices[labels == labels[nearest]]
 
 
 def _span(points: np.ndarray) -> float:

@@ -100,7 +100,7 @@ def near_the_subject(
     """``mesh`` without its connected parts of which no vertex comes within a tenth of the
     model's size (:data:`REACH_SHARE`) of the model posed at ``pose`` (the previous frame's);
     unchanged when that would leave nothing."""
-    labels = _parts(mesh)
+    labels = connected_parts(mesh)
     space = space or PoseSpace(model.skeleton)
     posed, _ = model.posed(*space.bone_transforms(pose))
     _, distance = KnnIndex(posed).nearest(mesh.vertices)
@@ -113,7 +113,7 @@ def near_the_subject(
     return mesh.submesh(keep[mesh.faces].all(axis=1))
 
 
-def _parts(mesh: Mesh) -> np.ndarray:
+def connected_parts(mesh: Mesh) -> np.ndarray:
     """``(N,) int``: the connected part of each vertex (through the faces' edges)."""
     n, faces = mesh.n_vertices, np.asarray(mesh.faces)
     edges = (faces.ravel(), np.roll(faces, 1, axis=1).ravel())

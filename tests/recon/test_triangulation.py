@@ -55,6 +55,28 @@ def test_a_swapped_view_is_mirrored_back(scene):
     assert np.linalg.norm(result.points - points, axis=1).max() < 0.01
 
 
+@pytest.mark.parametrize(
+    ("views", "mirrored"), [(6, (1, 4)), (6, (0, 2, 4)), (4, (1, 2)), (5, (0, 3))]
+)
+def test_views_mirrored_together_are_found_and_a_mirrored_majority_read_back(
+    scene, views, mirrored
+):
+    """Views read mirrored together (as views from behind are), less confident: judged each
+    against the others as detected, a view fits its mirrored labels wherever half or more of
+    the others are mirrored (two of four: every view was); found one at a time, exactly those
+    are, and half and half, the more confident views keep their labels."""
+    cameras, points, uv, rng = scene
+    cameras, uv = cameras[:views], uv[:views]
+    detected = uv + rng.normal(0, 1.0, uv.shape)
+    confidence = np.full(uv.shape[:2], 0.9)
+    for view in mirrored:
+        detected[view] = detected[view, MIRROR]
+        confidence[view] = 0.6
+    result = triangulate(cameras, detected, confidence, mirror=MIRROR)
+    assert np.flatnonzero(result.swapped).tolist() == list(mirrored)
+    assert np.linalg.norm(result.points - points, axis=1).max() < 0.01
+
+
 def test_unconfident_and_missing_detections_are_not_used(scene):
     cameras, points, uv, _ = scene
     confidence = np.full(uv.shape[:2], 0.9)

@@ -101,7 +101,7 @@ class KeypointTerm:
             )
         self.space, self.markers, self.views, self.frame = space, markers, views, frame
         self.balance, self.options = balance, options
-        self.mirrored = np.zeros(views.n_views, bool)
+        self.mirrored, self._read_once = np.zeros(views.n_views, bool), False
         self.xy, self.confidence = frame.xy, frame.confidence
         self.weights = np.zeros(frame.confidence.shape)
         self.scale = 0.0
@@ -111,13 +111,15 @@ class KeypointTerm:
         return max(self.balance.noise_px, self.options.floor_px)
 
     def refresh(self, pose: Pose) -> None:
-        """Each view's reading (as labelled or mirrored), the Cauchy weights and the balance
-        at ``pose``."""
+        """The Cauchy weights and the balance at ``pose``; at the first refresh also each
+        view's reading (as labelled or mirrored), which then holds for the fit (read again at
+        each refresh, a view near the swap point flipped to and fro and the fit never
+        settled)."""
         s = self.options.robust * self.noise
         twin = self.markers.mirror
-        if twin is not None:
+        if twin is not None and not self._read_once:
             own, other = (self._cost(pose, *self._read(flip), s) for flip in (False, True))
-            self.mirrored = other < own
+            self.mirrored, self._read_once = other < own, True
         self.xy, self.confidence = self._read(self.mirrored)
         distance, ok = self._distances(pose, self.xy, self.confidence)
         self.weights = np.where(ok, self.confidence / (1 + (distance / s) ** 2), 0.0)
