@@ -31,6 +31,7 @@ from data_tools.cli import main as mvcap
 from data_tools.evaluation.measures import joint_errors
 from data_tools.files.track import Track, read_track
 from data_tools.pipeline.config import Execution
+from data_tools.pipeline.plan import keypoint_joints
 from data_tools.pipeline.run import reconstruct_capture
 from data_tools.reconstruction.options import ReconOptions
 from data_tools.skeleton.write import SkeletonOptions, make_skeleton
@@ -90,7 +91,8 @@ def tracked(folder: Path, options: TrackOptions) -> dict:
     meshes = folder / "out" / "meshes"
     frames = tracked_frames(meshes, capture.frames)
     settings = TrackSettings(tracker=options)
-    seen, _ = KeypointSource(capture, capture.skeleton, frames, settings).load()
+    on_joints = keypoint_joints(capture, capture.skeleton)
+    seen, _ = KeypointSource(capture, capture.skeleton, frames, settings, on_joints).load()
     began = time.perf_counter()
     tracker = track_sequence(capture.skeleton, meshes, frames, settings, keypoints=seen)
     seconds = time.perf_counter() - began

@@ -9,8 +9,11 @@ from pathlib import Path
 from data_tools.capture.load import Capture, load_capture
 from data_tools.capture.selection import select
 from data_tools.errors import CaptureError
-from data_tools.files.skeleton import read_skeleton
+from data_tools.files.digest import value_digest
+from data_tools.files.jsonio import read_json
+from data_tools.files.skeleton import read_skeleton, skeleton_to_dict
 from data_tools.pipeline.config import RunConfig
+from data_tools.skeleton.inputs import FIT_RECORD
 from tracking.skeleton import Skeleton
 
 
@@ -20,7 +23,8 @@ class Plan:
 
     Attributes:
         capture: the loaded capture; ``used``: it without the cameras held out.
-        skeleton: its skeleton at the first frame.
+        skeleton: its skeleton at the first frame; ``on_joints``: its joints are the pose
+            detector's keypoints (:func:`keypoint_joints`).
         frames: the frame ids to reconstruct and track.
     """
 
@@ -28,6 +32,7 @@ class Plan:
     used: Capture
     skeleton: Skeleton
     frames: list[str]
+    on_joints: bool = False
 
 
 def make_plan(capture_root: Path, config: RunConfig) -> Plan:
@@ -40,7 +45,21 @@ def make_plan(capture_root: Path, config: RunConfig) -> Plan:
             f"{capture.frames[0]}, which skeleton.json describes and tracking starts from"
         )
     skeleton = _skeleton(capture, capture_root / config.run.skeleton)
-    return Plan(capture, capture.without(config.cameras.exclude), skeleton, frames)
+    used = capture.without(config.cameras.exclude)
+    return Plan(capture, used, skeleton, frames, keypoint_joints(capture, skeleton))
+
+
+def keypoint_joints(capture: Capture, skeleton: Skeleton) -> bool:
+    """Whether ``skeleton``'s joints are the pose detector's keypoints: the one `mvcap
+    skeleton` wrote into the capture (its record's digest) on a hull too loose to fit it to."""
+    path = capture.root / FIT_RECORD
+    try:
+        record = read_json(path) if path.is_file() else {}
+    except CaptureError:
+        return False
+    if not isinstance(record, dict) or record.get("joints") != "keypoints":
+        return False
+    return record.get("skeleton") == value_digest(skeleton_to_dict(skeleton))
 
 
 def capture_with_masks(capture_root: Path) -> Capture:

@@ -33,7 +33,7 @@ from data_tools.pipeline.derived import recon_starts, removal_note
 from data_tools.pipeline.keypoint_step import held_out, held_out_lines, keypoint_step
 from data_tools.pipeline.log import RunLog
 from data_tools.pipeline.outdir import check_apart, clear_meshes, locked, restored_on_failure
-from data_tools.pipeline.plan import Plan, capture_with_masks, make_plan
+from data_tools.pipeline.plan import Plan, capture_with_masks, keypoint_joints, make_plan
 from data_tools.pipeline.recon_step import (
     FRAMES_RECORD,
     describe,
@@ -166,7 +166,9 @@ def track_capture(
             raise CaptureError(
                 f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
             )
-        keypoints = KeypointSource(used, skeleton, frames, settings)
+        keypoints = KeypointSource(
+            used, skeleton, frames, settings, keypoint_joints(capture, skeleton)
+        )
         fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps, keypoints.record)
         write_tables(out, {"cameras": toml.to_dict(cameras)})
         lines = track_step(
@@ -242,7 +244,7 @@ def _track(
     its summary lines."""
     folder = out / MESHES
     fps = settings.frame_rate(plan.capture.fps)
-    keypoints = KeypointSource(plan.used, plan.skeleton, plan.frames, settings)
+    keypoints = KeypointSource(plan.used, plan.skeleton, plan.frames, settings, plan.on_joints)
     fingerprint = track_fingerprint(
         folder, plan.skeleton, plan.frames, settings, fps, keypoints.record
     )

@@ -10,9 +10,10 @@ import numpy as np
 
 from data_tools.capture.load import load_capture
 from data_tools.errors import CaptureError
+from data_tools.files.digest import value_digest
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
-from data_tools.files.skeleton import read_skeleton, write_skeleton
+from data_tools.files.skeleton import read_skeleton, skeleton_to_dict, write_skeleton
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
@@ -90,6 +91,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         "radii_m": [round(float(r), 4) for r in radii],
         "moved_from_start_m": _moves(start, skeleton),
         "inputs": fit_inputs(capture, views.frame, options.template),
+        "skeleton": value_digest(skeleton_to_dict(skeleton)),
     }
     everything = frame_views(capture, views.frame)
     picture = overlay_mosaic(skeleton, everything.cameras, everything.images)
@@ -114,7 +116,8 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
             template = template_body(options.template)[0]
             skeleton, lengths = lengths_over_frames(start, *frames, template)
             checked = {"hull_to_body": round(ratio, 3), "arms_started_again": [], "refined": None}
-            return start, skeleton, start_radii, record | checked | {"lengths": lengths}
+            kept = {"lengths": lengths, "joints": "keypoints"}
+            return start, skeleton, start_radii, record | checked | kept
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
     body = start_radii * _stature(skeleton) / _stature(start)
     skeleton, radii, checked = _checked_on_hull(

@@ -48,12 +48,17 @@ class TrackedKeypoints:
 @dataclass(frozen=True, eq=False)
 class KeypointSource:
     """Where the tracking step's keypoints come from: CAPTURE/keypoints/ for ``frames`` in the
-    cameras of ``capture`` (those the run uses), unless ``settings`` turn them off."""
+    cameras of ``capture`` (those the run uses), unless ``settings`` turn them off.
+    ``on_joints``: the skeleton's joints are the detector's keypoints (`mvcap skeleton` kept
+    them, few cameras), so the markers are the joints; else each is placed where the model's
+    frame's keypoints put it (a rim or hull fit puts joints on the body's medial axis, the
+    detector does not)."""
 
     capture: Capture
     skeleton: Skeleton
     frames: list[str]
     settings: TrackSettings
+    on_joints: bool = False
 
     @property
     def enabled(self) -> bool:
@@ -68,21 +73,21 @@ class KeypointSource:
         for frame in self.frames:
             path = keypoints_path(self.capture.root, frame)
             files[frame] = file_digest(path) if path.is_file() else "missing"
-        return {"cameras": self.capture.camera_names, "files": files}
+        return {"cameras": self.capture.camera_names, "files": files, "on_joints": self.on_joints}
 
     def load(self) -> tuple[TrackedKeypoints | None, str]:
         """The tracker's keypoints, or ``None`` and why not."""
         if not self.enabled:
             return None, "turned off (keypoints.weight 0)"
-        return tracked_keypoints(self.capture, self.skeleton, self.frames)
+        return tracked_keypoints(self.capture, self.skeleton, self.frames, self.on_joints)
 
 
 def tracked_keypoints(
-    capture: Capture, skeleton: Skeleton, frames: list[str]
+    capture: Capture, skeleton: Skeleton, frames: list[str], on_joints: bool = False
 ) -> tuple[TrackedKeypoints | None, str]:
     """The keypoints of ``frames`` in ``capture``'s cameras (those the run uses), or ``None``
     and why not (no detections, a skeleton that is not mvcap's human, nothing detected at the
-    model's frame)."""
+    model's frame); ``on_joints``: see :class:`KeypointSource`."""
     missing = [n for n in TRACKED if n not in skeleton.names]
     if missing:
         return None, "the skeleton is not mvcap's human (keypoints name its joints)"
@@ -106,7 +111,7 @@ def tracked_keypoints(
     first = resolved_landmarks(capture, frames[0])[2].points
     first = joints_from_landmarks(first)[columns]
     joints = np.array([skeleton.index(n) for n in TRACKED])
-    reach = np.full(len(joints), REACH_SHARE * _height(skeleton))
+    reach = np.full(len(joints), 0.0 if on_joints else REACH_SHARE * _height(skeleton))
     twins = [TRACKED.index(_other_side(n)) for n in TRACKED]
     markers = place_markers(skeleton, joints, first, reach, twins)
     views = KeypointViews(
