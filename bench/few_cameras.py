@@ -56,16 +56,18 @@ METHODS = {
 
 def prepared(clip: str, start: int, frames: int, cameras: int, resolution: str) -> Path:
     """The folder of a window: ``capture/`` (simulated detections, the fitted skeleton) and
-    ``out/meshes`` at the default voxel (made where missing)."""
+    ``out/meshes`` at the default voxel (each made where missing)."""
     folder = RESULTS / "few_cameras" / f"{cameras}x{resolution}" / f"{clip}-{start}-{frames}"
     capture = folder / "capture"
-    if not (capture / "skeleton_fit.json").is_file():
+    if not (capture / "ground_truth" / "joints.json").is_file():
         argv = ["synth", "bvh", str(CLIPS / f"{clip}.bvh"), str(capture), "--force", "--quiet"]
         argv += ["--start", str(start), "--stop", str(start + STEP * frames), "--step", str(STEP)]
         argv += ["--cameras", str(cameras), "--resolution", resolution, "--workers", "2"]
         assert mvcap(argv) == 0, f"synth {clip} failed"
-        simulate_keypoints(capture)
         (capture / "skeleton.json").unlink()
+    if not (capture / "keypoints").is_dir():
+        simulate_keypoints(capture)
+    if not (capture / "skeleton.json").is_file():
         make_skeleton(capture, SkeletonOptions(method="keypoints"))
     reconstruct_capture(capture, folder / "out", None, ReconOptions(), Execution(workers=2))
     return folder

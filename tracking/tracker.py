@@ -367,6 +367,7 @@ class Tracker:
             self._noise(),
             self.model.n_parts,
             self._keypoint_noise(),
+            _seen_share(observation),
         )
         term = KeypointTerm(
             self.space, self.markers, self.views, keypoints, balance, self.options.keypoints
@@ -414,10 +415,24 @@ class Tracker:
         return float(np.median(earlier)) if earlier else self.options.keypoints.floor_px
 
     def _status(self, converged: bool, rms: float) -> str:
+        """``ok`` or ``suspect`` (see :class:`SuspectRule`); before any fitted frame is ``ok``
+        there is no residual to have jumped from, and convergence alone decides (judged
+        against half an edge, every frame of a four-camera hull, whose residual is a few
+        centimetres from the start, was suspect)."""
         if not self.results:
             return "ok"
+        if not any(r.status == "ok" for r in self.results[1:]):
+            return "ok" if converged else "suspect"
         ok = converged and rms <= self.options.suspect.jump * self._noise()
         return "ok" if ok else "suspect"
+
+
+def _seen_share(observation: Observation) -> float:
+    """The share of the observed vertices seen by two cameras (a ZNCC other than -1); 1
+    without ZNCC."""
+    if observation.zncc is None:
+        return 1.0
+    return float(np.mean(observation.zncc > -1))
 
 
 def _refreshed(term: Term, pose: Pose) -> float:

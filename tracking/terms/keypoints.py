@@ -14,9 +14,11 @@ with the confidences), as ICP re-finds its nearest neighbours.
 
 ``lambda`` balances the keypoints against Eq. 4 by their noise: the data term is a weighted
 mean of squared distances over the whole surface, which behaves as one measurement per bone
-with the surface's noise ``sigma_d`` (metres); a detection is one measurement with the
-keypoint noise ``sigma_k`` (pixels). So with ``W_d`` the data term's sum of weights and ``B``
-its bones, ``lambda = weight W_d sigma_d^2 / (B sigma_k^2)``: where the surface is noisy (few
+with the surface's noise ``sigma_d`` (metres), and only as far as the surface was seen by two
+cameras (a share ``c`` of it: the rest is a visual hull's silhouette-only facets, which bound
+the body without locating it); a detection is one measurement with the keypoint noise
+``sigma_k`` (pixels). So with ``W_d`` the data term's sum of weights and ``B`` its bones,
+``lambda = weight W_d sigma_d^2 / (B c sigma_k^2)``: where the surface is noisy or unseen (few
 cameras) the keypoints count for more, where it is exact they barely move the fit.
 
 Jacobian: the marker moves with its bone's twist, ``dm = [I, -[m]_x] P_b delta``; the camera
@@ -38,6 +40,9 @@ from tracking.terms.base import NormalEquations
 
 # Nearer than this (metres) to a camera's image plane a marker is not used (behind it).
 MIN_DEPTH = 1e-3
+# The surface counts as at least this share seen: the keypoints weigh at most 100 times the
+# balance of a surface seen whole.
+MIN_SEEN = 0.01
 
 
 @dataclass(frozen=True)
@@ -74,12 +79,14 @@ class KeypointOptions:
 class Balance:
     """What the keypoint term is weighed against: ``data_weight()`` the data term's sum of
     pair weights now, ``data_noise`` its noise (metres), ``bones`` its bones, ``noise_px``
-    the keypoints' noise (pixels)."""
+    the keypoints' noise (pixels), ``seen`` the share of the observed surface seen by two
+    cameras (taken as at least :data:`MIN_SEEN`)."""
 
     data_weight: Callable[[], float]
     data_noise: float
     bones: int
     noise_px: float
+    seen: float = 1.0
 
 
 class KeypointTerm:
@@ -124,8 +131,9 @@ class KeypointTerm:
         distance, ok = self._distances(pose, self.xy, self.confidence)
         self.weights = np.where(ok, self.confidence / (1 + (distance / s) ** 2), 0.0)
         b = self.balance
+        measurements = b.bones * max(b.seen, MIN_SEEN)
         self.scale = (
-            self.options.weight * b.data_weight() * b.data_noise**2 / (b.bones * self.noise**2)
+            self.options.weight * b.data_weight() * b.data_noise**2 / (measurements * self.noise**2)
         )
 
     def _read(self, mirrored) -> tuple[np.ndarray, np.ndarray]:
