@@ -80,6 +80,18 @@ def command_in(argv: list[str]) -> str | None:
     return words[0] if words and words[0] in COMMANDS else None
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Python is when it arrives so that the command ends as Ctrl-C
+    ends it: cleaned up, in one line."""
+
+
+def _terminate(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second one ends the process at once
+    raise Terminated
+
+
+TERMINATED = 128 + signal.SIGTERM
+
 # A reader that stops early (`mvcap info CAP | head -1`) ends the command as it would any
 # Unix tool, quietly, with the status of a process that SIGPIPE ends.
 BROKEN_PIPE = 128 + signal.SIGPIPE
@@ -93,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     if completing:
         _complete(parser)
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.run(args)
     except BrokenPipeError:
@@ -103,6 +116,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"mvcap {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+    except Terminated:
+        print(f"mvcap {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return TERMINATED
     except KeyboardInterrupt:
         print(f"mvcap {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -114,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
             "(rerun with --debug for the traceback, and please report it)",
             file=sys.stderr,
         )
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 1
 
 

@@ -21,6 +21,9 @@ from typing import TypeVar
 from data_tools.errors import CaptureError
 
 WAIT_FOR_WORKERS_S = 60
+CONNECT_S = 5
+HANDSHAKE_S = CONNECT_S + 2
+INTERRUPTS = (signal.SIGINT, signal.SIGTERM)
 R = TypeVar("R")
 
 
@@ -51,6 +54,8 @@ def _on_dask(task, frames, args, workers, scheduler, name):
     from dask.distributed import Client, as_completed
     from distributed.scheduler import KilledWorker
 
+    from data_tools.parallel.worker_setup import QuietNativeImports
+
     if scheduler is not None:
         cluster = None
         client = connect(scheduler)
@@ -58,6 +63,7 @@ def _on_dask(task, frames, args, workers, scheduler, name):
         cluster = local_cluster(workers or len(os.sched_getaffinity(0)))
         client = Client(cluster)
     try:
+        client.register_plugin(QuietNativeImports(), name="mvcap-native-imports")
         done = as_completed(
             [
                 client.submit(task, frame, *args, key=f"{name}-{frame}", pure=False)
@@ -99,13 +105,15 @@ def process_memory() -> dict:
 
 
 def local_cluster(workers: int):
-    """A LocalCluster of ``workers`` processes of one thread each, which ignore Ctrl-C.
+    """A LocalCluster of ``workers`` processes of one thread each, which ignore Ctrl-C and
+    SIGTERM.
 
-    Ctrl-C reaches every process of the terminal's group; a worker that took it would print
-    its traceback. An ignored signal stays ignored in a child, so the worker processes are
-    spawned while this process ignores SIGINT, for as long as their start takes (a fraction of
-    a second: not their imports), and Ctrl-C then reaches only mvcap, which stops the run and
-    closes the cluster.
+    Both reach every process of a group (the terminal's, a job's); a worker that took one would
+    print its traceback, or die under a scheduler that then logs its lost connection. An
+    ignored signal stays ignored in a child, so the worker processes are spawned while this
+    process ignores them, for as long as their start takes (a fraction of a second: not their
+    imports); the signal then reaches only mvcap, which stops the run and closes the cluster
+    (which asks each worker to stop, then kills it).
     """
     import dask
     from dask.distributed import LocalCluster
@@ -127,7 +135,7 @@ def local_cluster(workers: int):
             env=threads,
         )
         try:
-            with _sigint_ignored():
+            with _interrupts_ignored():
                 cluster.scale(workers)
                 _wait_for_processes(workers)
             cluster.wait_for_workers(workers, timeout=WAIT_FOR_WORKERS_S)
@@ -164,16 +172,18 @@ def _cmdline(process) -> list[str]:
 
 
 @contextmanager
-def _sigint_ignored() -> Iterator[None]:
-    """Ignore Ctrl-C in this process while the block runs (in the main thread only)."""
+def _interrupts_ignored() -> Iterator[None]:
+    """Ignore SIGINT and SIGTERM in this process while the block runs (in the main thread
+    only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = {number: signal.signal(number, signal.SIG_IGN) for number in INTERRUPTS}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for number, handler in previous.items():
+            signal.signal(number, handler)
 
 
 def check_scheduler(scheduler: str) -> None:
@@ -192,8 +202,9 @@ def connect(scheduler: str):
             f"--scheduler {scheduler}: expected tcp://HOST:PORT (tls:// needs certificates "
             "and ucx:// the UCX transport, neither of which mvcap sets up)"
         )
+    _handshake(scheduler)
     try:
-        client = Client(scheduler, timeout="5s")
+        client = Client(scheduler, timeout=f"{CONNECT_S}s")
     except (OSError, ValueError) as exc:
         raise CaptureError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     try:
@@ -205,3 +216,31 @@ def connect(scheduler: str):
             "(start some with `dask worker " + scheduler + "`)"
         ) from None
     return client
+
+
+def _handshake(scheduler: str) -> None:
+    """Refuse an address where no Dask scheduler answers Dask's handshake soon after
+    connecting. Dask's own connect timeout ends once TCP connects and its reading of the
+    reply has none: something else listening there (an HTTP server) hangs it for ever."""
+    import asyncio
+
+    from distributed.comm import connect as open_comm
+
+    async def greet() -> None:
+        comm = await open_comm(scheduler, timeout=CONNECT_S)
+        await comm.close()
+
+    try:
+        asyncio.run(asyncio.wait_for(greet(), HANDSHAKE_S))
+    except (TimeoutError, asyncio.TimeoutError):
+        why = f"gave no Dask handshake within {HANDSHAKE_S} s"
+    except (OSError, ValueError) as exc:
+        raise CaptureError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    except Exception:  # whatever the reading of a reply in another protocol raises
+        why = "answered in another protocol than Dask's"
+    else:
+        return
+    raise CaptureError(
+        f"--scheduler {scheduler}: something listens there but {why}: is it the address a "
+        "`dask scheduler` printed?"
+    )

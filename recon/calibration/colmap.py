@@ -6,6 +6,8 @@ principal point is shifted by half a pixel on the way in and out.
 
 from __future__ import annotations
 
+import signal
+import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -43,9 +45,21 @@ def camera_name(image_name: str) -> str:
     return path.with_suffix("").as_posix() if path.suffix.lower() in IMAGE_SUFFIXES else image_name
 
 
+def load_pycolmap():
+    """pycolmap, imported without the SIGTERM handler its import installs (glog's: it prints a
+    native stack dump and ends the process before the program can end cleanly). The handler
+    before the import is put back where Python can set one, in the main thread."""
+    previous = signal.getsignal(signal.SIGTERM)
+    import pycolmap
+
+    if previous is not None and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, previous)
+    return pycolmap
+
+
 def read_colmap(model_dir: Path) -> list[Camera]:
     """Read every posed image of a COLMAP model as a camera, sorted by name."""
-    import pycolmap
+    pycolmap = load_pycolmap()
 
     model_dir = Path(model_dir)
     if not model_dir.is_dir():
