@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import traceback
+from pathlib import Path
 
 from data_tools.errors import CaptureError
 from recon.errors import ReconError
@@ -107,6 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        _refuse_loops(args)
         return args.run(args)
     except BrokenPipeError:
         _detach_stdout()
@@ -133,6 +135,15 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGTERM, previous)
     return 1
+
+
+def _refuse_loops(args: argparse.Namespace) -> None:
+    """Refuse, before any work, a path argument that runs round symbolic links in a loop."""
+    from data_tools.files.links import refuse_loop
+
+    for value in vars(args).values():
+        if isinstance(value, Path):
+            refuse_loop(value)
 
 
 def _complete(parser: argparse.ArgumentParser) -> None:

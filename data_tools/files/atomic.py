@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import IO
 
 from data_tools.errors import CaptureError
+from data_tools.files.links import refuse_loop
 
 TEMPORARY = re.compile(r"^\..+\.(?:tmp|partial-|old-)(\d+)$")
 
@@ -67,6 +68,7 @@ def replaced_folder(out: Path, force: bool) -> Iterator[Path]:
     only after the new one is complete, so a failed run never destroys the previous result.
     """
     shown, out = Path(out), Path(os.path.abspath(out))
+    refuse_loop(shown)
     if out.exists() and not out.is_dir():
         raise CaptureError(f"{shown}: exists and is not a directory")
     if out.is_dir() and any(out.iterdir()) and not force:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import remove_temporaries, write_bytes
+from data_tools.files.links import refuse_loop
 from data_tools.pipeline.record import LOCK
 from data_tools.reconstruction.files import MESHES
 
@@ -53,7 +54,8 @@ def clear_meshes(out: Path) -> None:
 def locked(out: Path) -> Iterator[None]:
     """Hold OUT's lock file; a second step on the same OUT is refused while one writes there.
     Temporaries that killed runs left in OUT and OUT/meshes are removed once it is held. An OUT
-    this creates is removed again when the step fails before writing anything into it."""
+    this creates is removed again when the step fails before writing anything into it. A
+    symbolic link in OUT that loops (OUT/meshes, OUT/logs) is refused before any work."""
     out = Path(out)
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
@@ -63,6 +65,8 @@ def locked(out: Path) -> Iterator[None]:
         except BlockingIOError:
             raise CaptureError(f"{out}: another `mvcap run` is writing here; wait for it") from None
         try:
+            for entry in out.iterdir():
+                refuse_loop(entry)
             remove_temporaries(out)
             remove_temporaries(out / MESHES)
             yield

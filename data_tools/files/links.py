@@ -1,0 +1,22 @@
+"""Paths that lead nowhere: symbolic links in a loop."""
+
+from __future__ import annotations
+
+import errno
+import os
+from pathlib import Path
+
+from data_tools.errors import CaptureError
+
+
+def refuse_loop(path: Path) -> None:
+    """Refuse ``path`` when following it, or a folder above it, runs round symbolic links that
+    lead back to themselves (``ln -s b a; ln -s a b``): nothing can be read or made there."""
+    try:
+        os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise CaptureError(
+                f"{path}: symbolic links in a loop (it, or a folder above it, leads back to "
+                "itself): remove or re-point the link, or give another path"
+            ) from None

@@ -1,0 +1,107 @@
+"""Symbolic links in a loop where a command reads or writes (issue 27, item 10): refused in one
+line before any work, nothing left behind. Before, `run`, `recon` and `track` ended in
+`internal error: RuntimeError: Symlink loop`, and `synth` rendered first, then failed and left
+`.loopA.partial-PID` beside the loop."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from data_tools.cli import main
+
+MIDDLEBURY = Path(__file__).resolve().parents[3] / "shared" / "data" / "middlebury"
+LOOP = "symbolic links in a loop"
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory) -> Path:
+    """``cap``: paper-cg, 2 frames, 4 cameras at 96x72; ``out``: its hulls, tracked."""
+    root = tmp_path_factory.mktemp("loops")
+    cap, out = root / "cap", root / "out"
+    synth = ["synth", "paper-cg", str(cap), "--frames", "0:2", "--cameras", "4"]
+    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
+    assert main(["recon", str(cap), str(out), "--no-refine", "--quiet"]) == 0
+    assert main(["track", str(cap), str(out), "--quiet"]) == 0
+    return root
+
+
+def _loop(folder: Path, name: str = "loopA") -> Path:
+    """``folder/name`` -> ``folder/name.b`` -> ``folder/name``."""
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / name).symlink_to(folder / f"{name}.b")
+    (folder / f"{name}.b").symlink_to(folder / name)
+    return folder / name
+
+
+def _snapshot(root: Path) -> dict:
+    return {
+        p.relative_to(root): p.read_bytes() if p.is_file() else None
+        for p in sorted(root.rglob("*"))
+        if not p.is_symlink()
+    }
+
+
+def _refused(argv: list[str], capfd, where: Path) -> None:
+    assert main(argv) == 1
+    err = capfd.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith(f"mvcap {argv[0]}: error: {where}: {LOOP}"), err
+
+
+COMMANDS = {
+    "recon": "recon {cap} {loop} --no-refine --quiet",
+    "track": "track {cap} {loop} --meshes {out}/meshes --quiet",
+    "run": "run {cap} {loop} --workers 1 --quiet",
+    "run-below": "run {cap} {loop}/new --workers 1 --quiet",
+    "synth": "synth paper-cg {loop} --frames 0 --cameras 2 --resolution 32x24 --quiet",
+    "eval": "eval {loop} --gt {cap}/ground_truth",
+    "report": "report {loop}",
+    "view": "view {loop}",
+    "view-output": "view {out} --output {loop}",
+    "import-middlebury": "import-middlebury {middlebury}/dinoSparseRing {loop}",
+    "import-opencv": "import-opencv {cap} {loop}",
+    "import-pose2sim": "import-pose2sim {cap} {loop}",
+}
+
+
+@pytest.mark.parametrize("argv", COMMANDS.values(), ids=COMMANDS.keys())
+def test_a_looping_output_is_refused_before_any_work(base, tmp_path, capfd, argv):
+    loop = _loop(tmp_path / "here")
+    before = _snapshot(base)
+    paths = dict(cap=base / "cap", out=base / "out", middlebury=MIDDLEBURY, loop=loop)
+    words = argv.format(**paths).split()
+    _refused(words, capfd, Path(next(w for w in words if w.startswith(str(loop)))))
+    assert sorted(p.name for p in loop.parent.iterdir()) == ["loopA", "loopA.b"]
+    assert _snapshot(base) == before
+
+
+@pytest.mark.parametrize("command", ["recon", "run"])
+def test_a_looping_link_inside_out_is_refused_before_any_work(base, tmp_path, capfd, command):
+    out = tmp_path / "out"
+    shutil.copytree(base / "out", out, symlinks=True)
+    shutil.rmtree(out / "meshes")
+    loop = _loop(out, "meshes")
+    before = _snapshot(out)
+    _refused([command, str(base / "cap"), str(out), "--no-refine", "--quiet"], capfd, loop)
+    assert _snapshot(out) == before
+
+
+@pytest.mark.parametrize("name", ["masks", "skeleton.json", "images/cam01"])
+def test_a_looping_link_inside_the_capture_is_named(base, tmp_path, capfd, name):
+    cap = tmp_path / "cap"
+    cap.mkdir()
+    for entry in (base / "cap").iterdir():
+        (cap / entry.name).symlink_to(entry)
+    folder, _, leaf = name.rpartition("/")
+    if folder:
+        (cap / folder).unlink()
+        (cap / folder).mkdir()
+        for entry in (base / "cap" / folder).iterdir():
+            (cap / folder / entry.name).symlink_to(entry)
+    (cap / name).unlink()
+    loop = _loop(cap / folder, leaf)
+    assert main(["info", str(cap)]) == 1
+    err = capfd.readouterr().err.splitlines()
+    assert len(err) == 1 and f"{loop.parent}/{leaf}" in err[0] and LOOP in err[0], err
