@@ -23,7 +23,10 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("out", type=Path, help="output directory of recon/track/eval")
     p.add_argument(
-        "--capture", type=Path, help="the capture (default: the one OUT/eval.json names)"
+        "--capture",
+        type=Path,
+        help="the capture (default: the one OUT/eval.json names, else the one OUT/run.json "
+        "records the meshes were made from)",
     )
     p.add_argument(
         "--frames",

@@ -29,7 +29,12 @@ from data_tools.evaluation.tables import describe, write_tables
 from data_tools.files.atomic import streamed
 from data_tools.files.jsonio import write_json
 from data_tools.files.schema import SceneFile, read_validated
-from data_tools.files.track import read_track, read_track_record, track_from_record
+from data_tools.files.track import (
+    read_track,
+    read_track_record,
+    track_from_record,
+    tracker_method,
+)
 from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
 from recon.mesh_io import read_ply
 
@@ -153,7 +158,7 @@ def track_entry(out: Path, path: Path, truth) -> dict:
     track = track_from_record(header)
     record = {
         "path": str(path.relative_to(out)),
-        "method": header.tracker.method if header.tracker else None,
+        "method": tracker_method(header),
         "frames": track.frames,
         "seconds": track_seconds(track),
         "status": {f: e["status"] for f, e in zip(track.frames, track.extras) if "status" in e},

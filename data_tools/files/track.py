@@ -68,6 +68,11 @@ def read_track_record(path: Path) -> TrackFile:
     return read_validated(TrackFile, path, "a track file")
 
 
+def tracker_method(record: TrackFile) -> str | None:
+    """The tracker method a track file records (``None``: it records none)."""
+    return record.tracker.method if record.tracker else None
+
+
 def track_from_record(record: TrackFile) -> Track:
     frames = [frame.model_dump(exclude_unset=True) for frame in record.frames]
     extras = [{k: v for k, v in f.items() if k not in ("frame", "positions")} for f in frames]

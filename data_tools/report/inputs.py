@@ -14,9 +14,15 @@ from data_tools.evaluation.evaluate import DISTANCES
 from data_tools.files import toml
 from data_tools.files.jsonio import read_json
 from data_tools.files.schema import EvalFile, validated
-from data_tools.files.track import Track, read_track
+from data_tools.files.track import (
+    Track,
+    read_track,
+    read_track_record,
+    track_from_record,
+    tracker_method,
+)
 from data_tools.pipeline.config import RunConfig
-from data_tools.pipeline.record import CONFIG
+from data_tools.pipeline.record import CONFIG, STATE, read_state
 from data_tools.reconstruction.files import MESHES, frame_record, mesh_frames, read_frame_records
 from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
 from recon.mesh import Mesh
@@ -31,7 +37,8 @@ class Run:
         result: OUT/eval.json; ``capture``: the capture; ``frames``: the frames with a mesh;
         recon: their ``<frame>.json`` records; tracks: OUT/track.json as ``"track"`` and the
         methods eval.json lists; truth: the true joints; missing: what could not be had, why;
-        distance_file: OUT/eval_distances.npz, if there is one (read a frame at a time).
+        distance_file: OUT/eval_distances.npz, if there is one (read a frame at a time);
+        track_methods: the method each track file records having been made by.
     """
 
     out: Path
@@ -44,6 +51,7 @@ class Run:
     missing: list[str]
     distance_file: Path | None = None
     meshes: dict[str, Mesh] = field(default_factory=dict)
+    track_methods: dict[str, str | None] = field(default_factory=dict)
 
     def mesh(self, frame: str) -> Mesh:
         if frame not in self.meshes:
@@ -69,10 +77,11 @@ class Run:
         return dict(zip(errors["frames"], errors["mean_cm"])) if errors else {}
 
     def method(self, label: str) -> str | None:
-        """The tracker method of a track: from eval.json, else the label of a method's own."""
+        """The tracker method of a track: from eval.json, else from the track file, else the
+        label of a method's own."""
         if self.result and label in self.result["tracks"]:
             return self.result["tracks"][label]["method"]
-        return label if label != "track" else None
+        return self.track_methods.get(label) or (label if label != "track" else None)
 
     @property
     def main_track(self) -> str | None:
@@ -83,7 +92,8 @@ class Run:
 
 
 def load_run(out: Path, capture: Path | None) -> Run:
-    """Read what exists of a run; the capture from ``capture`` or the one eval.json names."""
+    """Read what exists of a run; the capture from ``capture``, else the one eval.json names,
+    else the one OUT/run.json records the meshes were made from."""
     out = Path(out)
     missing = []
     result = read_eval(out / "eval.json") if (out / "eval.json").is_file() else None
@@ -93,18 +103,20 @@ def load_run(out: Path, capture: Path | None) -> Run:
             f"`mvcap eval {out} --gt CAPTURE/ground_truth`"
         )
     capture = capture or (Path(result["capture"]) if result and result.get("capture") else None)
+    capture = capture or _recorded_capture(out, missing)
     if capture is None:
         missing.append("no capture (give --capture): no images, cameras or re-projection")
     frames = mesh_frames(out / MESHES) if (out / MESHES).is_dir() else []
     if not frames:
         missing.append(f"no meshes in {out / MESHES}")
-    tracks = {}
+    tracks, methods = {}, {}
     paths = {"track": out / "track.json"}
     if result:
         paths.update({k: out / t["path"] for k, t in result["tracks"].items() if k != "track"})
     for label, path in paths.items():
         if path.is_file():
-            tracks[label] = read_track(path)
+            record = read_track_record(path)
+            tracks[label], methods[label] = track_from_record(record), tracker_method(record)
     if not tracks:
         missing.append(f"no {out / 'track.json'}: run `mvcap track CAPTURE {out}`")
     truth_path = (
@@ -121,7 +133,20 @@ def load_run(out: Path, capture: Path | None) -> Run:
         truth,
         missing,
         out / DISTANCES if (out / DISTANCES).is_file() else None,
+        track_methods=methods,
     )
+
+
+def _recorded_capture(out: Path, missing: list[str]) -> Path | None:
+    """The capture OUT/run.json records, where it still exists (else why not, in
+    ``missing``)."""
+    capture = read_state(out).get("capture")
+    if not isinstance(capture, str):
+        return None
+    if not Path(capture).is_dir():
+        missing.append(f"the capture {out / STATE} names, {capture}, is not there any more")
+        return None
+    return Path(capture)
 
 
 def _capture_of(out: Path, root: Path, frames: list[str]) -> Capture:

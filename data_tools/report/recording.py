@@ -25,7 +25,6 @@ from data_tools.evaluation.measures import views_of
 from data_tools.files.atomic import temporary_path
 from data_tools.files.jsonio import read_json
 from data_tools.files.track import Track, read_track
-from data_tools.pipeline.record import read_state
 from data_tools.report.inputs import Run, load_run
 from data_tools.report.zncc_meshes import zncc_colours
 
@@ -40,7 +39,7 @@ def write_recording(
     """Write the recording of run ``out`` to ``path`` (atomically); returns what to print."""
     rr = _rerun()
     out = Path(out)
-    run = load_run(out, capture or _capture_of(out))
+    run = load_run(out, capture)
     _add_method_tracks(run)
     shown = select(_frames_of(run), frames, "--frames")
     fps = _fps(run)
@@ -88,12 +87,6 @@ def _rerun():
             "mvcap view needs rerun-sdk: pip install 'mvcap[view]' (or pip install rerun-sdk)"
         ) from None
     return rerun
-
-
-def _capture_of(out: Path) -> Path | None:
-    """The capture OUT/run.json names, where it still exists."""
-    capture = read_state(out).get("capture")
-    return Path(capture) if isinstance(capture, str) and Path(capture).is_dir() else None
 
 
 def _add_method_tracks(run: Run) -> None:
