@@ -49,7 +49,15 @@ def run(args) -> int:
             note = f" ({outcome.reason})" if outcome.reason else ""
             say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s{note}")
 
-    outcomes = reconstruct_capture(args.capture, args.out, args.frames, options, how, progress)
+    outcomes = reconstruct_capture(
+        args.capture,
+        args.out,
+        args.frames,
+        options,
+        how,
+        progress,
+        lambda note: print(f"recon: {note}"),
+    )
     skipped = [o for o in outcomes if o.status == "skipped"]
     for outcome in skipped:
         print(f"recon: skipped frame {outcome.frame}: {outcome.reason}")

@@ -19,6 +19,7 @@ from contextlib import contextmanager
 from typing import TypeVar
 
 from data_tools.errors import CaptureError
+from data_tools.parallel.memory import WORKER_BASE_BYTES, free_memory
 
 WAIT_FOR_WORKERS_S = 60
 CONNECT_S = 5
@@ -34,20 +35,44 @@ def run_frames(
     workers: int | None = None,
     scheduler: str | None = None,
     name: str = "task",
+    worker_bytes: int = WORKER_BASE_BYTES,
+    told: Callable[[str], None] = lambda note: None,
 ) -> Iterator[R]:
     """``task(frame, *args)`` for each frame, yielded as each finishes.
 
     Args:
-        workers: local processes; ``1`` runs in this process, ``None`` one per core.
+        workers: local processes; ``1`` runs in this process, ``None`` one per core. No more
+            start than there are frames, nor than the free memory holds at ``worker_bytes``
+            each (what one needs to run a task); ``told`` is given the note that says so.
         scheduler: address of an existing Dask scheduler (``tcp://host:port``); then
             ``workers`` is ignored and the cluster's workers do the work.
         name: prefix of the Dask task keys (``<name>-<frame>``), shown in its dashboard.
     """
     if not frames:
         return iter(())
+    if scheduler is None:
+        workers = _capped(workers, len(frames), worker_bytes, told)
     if scheduler is None and workers == 1:
         return (task(frame, *args) for frame in frames)
     return _on_dask(task, frames, args, workers, scheduler, name)
+
+
+def _capped(workers: int | None, tasks: int, worker_bytes: int, told) -> int:
+    """The local workers to start for ``tasks``: ``workers`` (``None``: one per core), no more
+    than the tasks nor than the free memory holds; ``told`` why, when that is fewer."""
+    asked = workers or len(os.sched_getaffinity(0))
+    free = free_memory()
+    limits = {
+        f"one per frame to do ({tasks})": tasks,
+        f"as many as the {free / 2**30:.1f} GiB of free memory holds at "
+        f"{worker_bytes / 2**20:.0f} MiB a worker": max(1, free // worker_bytes),
+    }
+    why, count = min(limits.items(), key=lambda limit: limit[1])
+    if count >= asked:
+        return asked
+    what = f"--workers {workers}" if workers else f"one worker per core ({asked})"
+    told(f"{what}: {'in this process' if count == 1 else f'{count} local workers'}, {why}")
+    return count
 
 
 def _on_dask(task, frames, args, workers, scheduler, name):
@@ -60,7 +85,7 @@ def _on_dask(task, frames, args, workers, scheduler, name):
         cluster = None
         client = connect(scheduler)
     else:
-        cluster = local_cluster(workers or len(os.sched_getaffinity(0)))
+        cluster = local_cluster(workers)
         client = Client(cluster)
     try:
         client.register_plugin(QuietNativeImports(), name="mvcap-native-imports")

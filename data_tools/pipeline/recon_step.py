@@ -24,9 +24,11 @@ def reconstruct_step(
     how: Execution,
     redo: bool = False,
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+    on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
     """Reconstruct ``frames`` not complete in OUT yet (all of them with ``redo``) and record
-    each frame's outcome; OUT must be locked and its record checked by the caller."""
+    each frame's outcome; OUT must be locked and its record checked by the caller.
+    ``on_workers`` is told why fewer local workers start than asked for."""
     outcomes = reconstruct_frames(
         capture_root,
         out,
@@ -36,6 +38,7 @@ def reconstruct_step(
         scheduler=how.scheduler,
         force=redo,
         on_outcome=on_outcome,
+        on_workers=on_workers,
     )
     write_frames_record(out, outcomes)
     return outcomes

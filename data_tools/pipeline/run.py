@@ -117,10 +117,12 @@ def reconstruct_capture(
     options: ReconOptions,
     how: Execution,
     on_outcome: Callable[[FrameOutcome, list[str]], None] = lambda outcome, frames: None,
+    on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
     """`mvcap recon`: the recon step alone. ``how.force`` redoes the frames that are complete
     and accepts other options than OUT's, after which OUT keeps only this step's frames.
-    ``on_outcome`` is called with each frame's outcome and the frames selected."""
+    ``on_outcome`` is called with each frame's outcome and the frames selected, ``on_workers``
+    with why fewer local workers start than asked for."""
     check_apart(capture_root, out)
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = select(_capture_with_masks(capture_root).frames, selection)
@@ -137,7 +139,9 @@ def reconstruct_capture(
             on_outcome(outcome, frames)
 
         begin(out, capture_root, tables, how.force, same_capture=False)
-        outcomes = reconstruct_step(capture_root, out, frames, options, how, how.force, seen)
+        outcomes = reconstruct_step(
+            capture_root, out, frames, options, how, how.force, seen, on_workers
+        )
         if all(o.status == "skipped" for o in outcomes):
             first, more = outcomes[0], len(outcomes) - 1
             extra = f" ({more} more frames skipped)" if more else ""
@@ -217,7 +221,7 @@ def _reconstruct(
     out: Path, plan: Plan, options: ReconOptions, how: Execution, log: RunLog
 ) -> list[str]:
     """The recon step of a run, with a progress bar; returns its summary lines."""
-    start = time.perf_counter()
+    start, notes = time.perf_counter(), []
     with tqdm(
         total=len(plan.frames), desc="recon", unit="frame", disable=how.quiet, file=sys.stderr
     ) as bar:
@@ -227,16 +231,19 @@ def _reconstruct(
             log.frame("recon", outcome.frame, describe(outcome))
 
         outcomes = reconstruct_step(
-            plan.capture.root, out, plan.frames, options, how, on_outcome=on_outcome
+            plan.capture.root, out, plan.frames, options, how, False, on_outcome, notes.append
         )
     line = summary_line(outcomes, time.perf_counter() - start)
-    log.line(line)
+    notes = [f"workers      {note}" for note in notes]
+    for logged in (*notes, line):
+        log.line(logged)
     first = outcomes[0]
     if first.status == "skipped":
         raise CaptureError(f"frame {first.frame}, which tracking starts from: {first.reason}")
     skipped = [o for o in outcomes if o.status == "skipped"]
     partial = [o for o in outcomes if o.status == "done" and o.reason]
     return [
+        *notes,
         line,
         *(f"skipped      {o.frame}: {o.reason}" for o in skipped),
         *(f"cameras      {o.frame}: {o.reason}" for o in partial),

@@ -16,9 +16,11 @@ from pathlib import Path
 
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
+from data_tools.parallel.memory import worker_bytes
 from data_tools.parallel.runner import run_frames
 from data_tools.reconstruction.files import frame_complete, write_frame
 from data_tools.reconstruction.frame import reconstruct_frame
+from data_tools.reconstruction.memory import RECON_BYTES_PER_PIXEL
 from data_tools.reconstruction.options import ReconOptions
 from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
 from recon.errors import ReconError
@@ -46,6 +48,7 @@ def reconstruct_frames(
     scheduler: str | None = None,
     force: bool = False,
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+    on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
     """Reconstruct ``frames`` into ``out/meshes``.
 
@@ -53,6 +56,7 @@ def reconstruct_frames(
         workers, scheduler: where the frames run (:func:`data_tools.parallel.runner.run_frames`).
         force: redo frames that are already complete.
         on_outcome: called as each frame finishes (for progress reporting).
+        on_workers: given the note saying why fewer local workers start than asked for.
 
     Returns:
         One outcome per frame, in the order of ``frames``.
@@ -69,7 +73,10 @@ def reconstruct_frames(
     for outcome in outcomes:
         on_outcome(outcome)
     args = (capture_root, out, options)
-    for outcome in run_frames(_frame_task, todo, args, workers, scheduler, name="recon"):
+    pixels = sum(cam.width * cam.height for cam in capture.cameras)
+    need = worker_bytes(pixels, RECON_BYTES_PER_PIXEL)
+    running = run_frames(_frame_task, todo, args, workers, scheduler, "recon", need, on_workers)
+    for outcome in running:
         outcomes.append(outcome)
         on_outcome(outcome)
     order = {f: i for i, f in enumerate(frames)}

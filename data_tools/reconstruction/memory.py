@@ -9,54 +9,20 @@ takes 40 and 100 and leaves a fifth of the free memory aside.
 
 from __future__ import annotations
 
-import resource
-from pathlib import Path
-
-import psutil
+from data_tools.parallel.memory import free_memory
 
 HULL_BYTES_PER_VOXEL = 40
 REFINE_BYTES_PER_VOXEL = 100
 _USABLE = 0.8
 
 
+# A recon worker's resident memory: 454-498 MiB after frames of 4 cameras at 160x120 and
+# 7 cm voxels (the libraries, mostly), 550-680 MiB at 1 cm with 15 cameras at 1024x768
+# (docs/pipeline.md): about 24 bytes more per camera pixel.
+RECON_BYTES_PER_PIXEL = 24
+
+
 def voxel_budget(refine: bool) -> int:
     """The most fine-grid voxels a frame may use (``refine``: with the refinement)."""
     per_voxel = REFINE_BYTES_PER_VOXEL if refine else HULL_BYTES_PER_VOXEL
     return int(_USABLE * free_memory() // per_voxel)
-
-
-def free_memory() -> int:
-    """Bytes this process may still allocate: the machine's available memory, or less where
-    the process's address-space limit (``ulimit -v``), its cgroup's limit or the Dask worker's
-    memory limit leaves less."""
-    process = psutil.Process()
-    limits = [psutil.virtual_memory().available]
-    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
-    if soft != resource.RLIM_INFINITY:
-        limits.append(soft - process.memory_info().vms)
-    limits.append(_cgroup_room())
-    worker = _worker_limit()
-    if worker:
-        limits.append(worker - process.memory_info().rss)
-    return max(0, min(limit for limit in limits if limit is not None))
-
-
-def _cgroup_room() -> int | None:
-    """What the cgroup (v2) memory limit leaves, ``None`` without one."""
-    folder = Path("/sys/fs/cgroup")
-    try:
-        limit = (folder / "memory.max").read_text().strip()
-        used = int((folder / "memory.current").read_text())
-    except (OSError, ValueError):
-        return None
-    return None if limit == "max" else int(limit) - used
-
-
-def _worker_limit() -> int | None:
-    """The memory limit of the Dask worker running this task (``None`` outside one)."""
-    try:
-        from distributed import get_worker
-
-        return get_worker().memory_manager.memory_limit
-    except (ImportError, ValueError, AttributeError):
-        return None

@@ -13,6 +13,7 @@ from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import write_skeleton
 from data_tools.files.track import Track, write_track
+from data_tools.parallel.memory import worker_bytes
 from data_tools.parallel.runner import run_frames
 from data_tools.synth.body import CapsuleBody, Pose
 from data_tools.synth.measure import part_gap, phantom_volume
@@ -21,6 +22,10 @@ from recon.calibration import write_colmap_text
 from recon.camera import Camera
 from recon.mesh_io import write_ply
 from tracking.skeleton import Skeleton
+
+# A rendering worker's resident memory on top of its libraries: 880 MiB in all for 15 cameras
+# at 1024x768 (the cameras' pixel rays, the ray-cast buffers), about 40 bytes a camera pixel.
+SYNTH_BYTES_PER_PIXEL = 40
 
 
 @dataclass
@@ -90,6 +95,7 @@ def write_scene(
     progress=None,
     workers: int | None = 1,
     scheduler: str | None = None,
+    on_workers=lambda note: None,
 ) -> list[FrameStats]:
     """Render ``scene`` and write it as a capture in ``out`` (see docs/capture-format.md).
 
@@ -97,7 +103,8 @@ def write_scene(
     ``workers`` local processes, ``1`` in this process, or a Dask ``scheduler`` whose workers
     write ``out`` at the same path); each frame's noise comes from its own stream, seeded by
     ``seed`` and the frame id, so the images do not depend on how the frames are spread.
-    ``progress(frame)`` is called as each frame is written.
+    ``progress(frame)`` is called as each frame is written; ``on_workers`` is told why
+    fewer local workers start than asked for.
 
     Returns the per-frame ground-truth statistics, also saved in ``ground_truth/scene.json``.
     """
@@ -110,7 +117,12 @@ def write_scene(
         write_fps(out, scene.fps)
     args = (scene, uuid.uuid4().hex, out, seed, lighting, mesh_edge)
     by_frame = {}
-    for stats in run_frames(_render_frame, scene.frame_ids, args, workers, scheduler, "synth"):
+    pixels = sum(cam.width * cam.height for cam in scene.cameras)
+    need = worker_bytes(pixels, SYNTH_BYTES_PER_PIXEL)
+    frames = scene.frame_ids
+    for stats in run_frames(
+        _render_frame, frames, args, workers, scheduler, "synth", need, on_workers
+    ):
         by_frame[stats.frame] = stats
         if progress:
             progress(stats.frame)

@@ -35,7 +35,7 @@ def synthesise(
     picked = select(range(len(scene.frame_ids)), frames)
     step = picked[1] - picked[0] if len(picked) > 1 else 1
     scene = scene.select(slice(picked[0], picked[-1] + 1, step))
-    done = [0]
+    done, notes = [0], []
 
     def rendered(frame: str) -> None:
         done[0] += 1
@@ -49,5 +49,7 @@ def synthesise(
             progress=rendered,
             workers=workers,
             scheduler=scheduler,
+            on_workers=notes.append,
         )
-    return capture_summary(load_capture(out)) + "\n" + stats_table(stats)
+    summary = [*(f"workers      {note}" for note in notes), capture_summary(load_capture(out))]
+    return "\n".join([*summary, stats_table(stats)])
