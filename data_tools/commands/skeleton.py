@@ -36,6 +36,7 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from data_tools.skeleton.hull_fit import HullFitOptions
+    from data_tools.skeleton.summary import skeleton_line
     from data_tools.skeleton.write import SkeletonOptions, make_skeleton
 
     template = None if args.template == "human" else Path(args.template)
@@ -44,35 +45,5 @@ def run(args) -> int:
         args.method, args.frame, template, exclude, HullFitOptions(up=args.up)
     )
     record = make_skeleton(args.capture, options, args.force)
-    moved = max(record["moved_from_start_m"].values())
-    fits = "fits to the silhouettes and the hull" if record["refined"] else "fit to the silhouettes"
-    print(
-        f"skeleton {args.capture / 'skeleton.json'}: frame {record['frame']}, {args.method} on "
-        f"{len(record['cameras'])} cameras{_found(record)}, joints moved up to "
-        f"{100 * moved:.1f} cm by the {fits}; picture "
-        f"{args.capture / 'skeleton.png'}"
-    )
+    print(skeleton_line(args.capture, record))
     return 0
-
-
-def _found(record: dict) -> str:
-    """What the method did besides its fit: views read turned, the hull method's skeleton
-    taken instead of the detector's, the arms started again, or the hull too loose for
-    either."""
-    from data_tools.skeleton.arm_check import LOOSE_HULL
-
-    compared = record.get("hull_method", {})
-    detected = record["keypoints"] if compared.get("taken") else record
-    turned = detected.get("views_found_turned")
-    said = f" ({len(turned)} read turned)" if turned else ""
-    if compared.get("taken"):
-        return (
-            f"{said}, the hull method's skeleton taken (it lies {1000 * compared['rms_m']:.1f} "
-            f"mm from the hull, the detector's {1000 * compared['keypoints_rms_m']:.1f} mm)"
-        )
-    if record["arms_started_again"]:
-        return f"{said}, arms started again on the hull ({', '.join(record['arms_started_again'])})"
-    if record["hull_to_body"] >= LOOSE_HULL:
-        checked = "arms not checked" if record["method"] == "keypoints" else "not refined"
-        return f"{said}, {checked} (the hull is {record['hull_to_body']:.1f} times the body)"
-    return said

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_tools.capture.load import Capture
+from data_tools.capture.masks import grouped, mask_problem
 from data_tools.reconstruction.memory import voxel_budget
 from data_tools.reconstruction.options import ReconOptions
 from recon.errors import ReconError
@@ -25,8 +26,6 @@ from recon.graphcut import refine
 from recon.mesh import Mesh
 from recon.photo_consistency import mesh_photo_consistency, prepare_views
 from recon.visual_hull import visual_hull
-
-_FULL = 0.99  # a mask this much foreground carves nothing
 
 
 class FrameSkipped(ReconError):
@@ -63,10 +62,10 @@ def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> Re
     seconds = {}
     with _timed(seconds, "load"):
         levels = [capture.mask_levels(cam.name, frame) for cam in capture.cameras]
-        why = [_unusable(mask) for mask in levels]
+        why = [mask_problem(mask) for mask in levels]
         used = [i for i, reason in enumerate(why) if not reason]
         left_out = tuple(cam.name for cam, reason in zip(capture.cameras, why) if reason)
-        reasons = _grouped([(cam.name, r) for cam, r in zip(capture.cameras, why) if r])
+        reasons = grouped([(cam.name, r) for cam, r in zip(capture.cameras, why) if r])
         if len(used) < options.min_cameras:
             raise FrameSkipped(
                 f"{len(used)} of {len(levels)} cameras have a silhouette in their mask at this "
@@ -94,27 +93,6 @@ def reconstruct_frame(capture: Capture, frame: str, options: ReconOptions) -> Re
     visibility[:, used] = result.visibility
     voxel = hull.volume.grid.voxel
     return ReconstructedFrame(frame, mesh, visibility, voxel, seconds, left_out, reasons)
-
-
-def _grouped(named: list[tuple[str, str]]) -> tuple[str, ...]:
-    """``("empty mask: cam01, cam02", ...)``: the cameras by reason, in order of the first."""
-    cameras: dict[str, list[str]] = {}
-    for camera, reason in named:
-        cameras.setdefault(reason, []).append(camera)
-    return tuple(f"{reason}: {', '.join(names)}" for reason, names in cameras.items())
-
-
-def _unusable(levels: np.ndarray) -> str:
-    """Why a mask (``(H, W) uint8`` grey levels, foreground > 127) gives no silhouette, or
-    ``""`` when it does."""
-    foreground = levels > 127
-    if not foreground.any():
-        if levels.max() == 1:
-            return "empty mask: it holds only 0 and 1, and foreground is > 127 (store 0 and 255)"
-        return "empty mask"
-    if foreground.mean() >= _FULL:
-        return f"mask is at least {_FULL:.0%} foreground, no silhouette to carve"
-    return ""
 
 
 @contextmanager

@@ -14,11 +14,11 @@ from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import read_skeleton, write_skeleton
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
-from data_tools.skeleton.frame import FrameViews, frame_hull, frame_views
+from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
-from data_tools.skeleton.rims import rim_rays
+from data_tools.skeleton.rims import border_sides, rim_rays
 from recon.mesh import Mesh
 from tracking.body_fit import BodyFitOptions, fit_body_to_rims
 from tracking.human import NAMES, human_template
@@ -63,7 +63,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     if target.exists() and not force:
         raise CaptureError(f"{target}: exists (--force replaces it)")
     capture = load_capture(root, with_skeleton=False)
-    views = _fit_views(frame_views(capture, options.frame), options.exclude)
+    views = fit_views(frame_views(capture, options.frame), options.exclude)
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
@@ -76,6 +76,8 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         "frame": views.frame,
         "cameras": [cam.name for cam in views.cameras],
         "excluded": list(options.exclude),
+        "left_out": list(views.left_out),
+        "off_image": _off_image(views),
         "hull_edge_m": edge,
         "radii_m": [round(float(r), 4) for r in radii],
         "moved_from_start_m": _moves(start, skeleton),
@@ -149,17 +151,10 @@ def _checked_on_hull(skeleton, radii, body_radii, mesh, edge, views, rays, optio
     return result.skeleton, result.radii, record | {"refined": result.record()}
 
 
-def _fit_views(views: FrameViews, exclude: tuple[str, ...]) -> FrameViews:
-    names = [cam.name for cam in views.cameras]
-    unknown = [name for name in exclude if name not in names]
-    if unknown:
-        raise CaptureError(f"--exclude {','.join(unknown)}: no such camera ({', '.join(names)})")
-    keep = [i for i, name in enumerate(names) if name not in exclude]
-    if len(keep) < 2:
-        raise CaptureError(f"--exclude leaves {len(keep)} camera: the fit needs two")
-    masks = None if views.masks is None else [views.masks[i] for i in keep]
-    cameras = [views.cameras[i] for i in keep]
-    return FrameViews(views.frame, cameras, [views.images[i] for i in keep], masks)
+def _off_image(views: FrameViews) -> dict[str, list[str]]:
+    """The sides of each view's image the subject runs off (its rims there are left out)."""
+    sides = {cam.name: border_sides(mask) for cam, mask in zip(views.cameras, views.masks)}
+    return {name: touched for name, touched in sides.items() if touched}
 
 
 def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions):

@@ -1,0 +1,75 @@
+"""What `mvcap skeleton` prints: the skeleton written, how it was found, and what the user
+should check (views left out or running off their image, a hull too loose to check on)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from data_tools.skeleton.arm_check import LOOSE_HULL
+
+
+def skeleton_line(capture: Path, record: dict) -> str:
+    """One line (``; ``-separated notes after it) for the skeleton ``record`` of ``capture``."""
+    moved = max(record["moved_from_start_m"].values())
+    fits = "fits to the silhouettes and the hull" if record["refined"] else "fit to the silhouettes"
+    line = (
+        f"skeleton {capture / 'skeleton.json'}: frame {record['frame']}, {record['method']} on "
+        f"{len(record['cameras'])} cameras{_found(record)}, joints moved up to "
+        f"{100 * moved:.1f} cm by the {fits}; picture {capture / 'skeleton.png'}"
+    )
+    return "; ".join([line, *_left_out(record), *_off_image(record)])
+
+
+def _found(record: dict) -> str:
+    """What the method did besides its fit: views read turned, the hull method's skeleton
+    taken instead of the detector's, the arms started again, or the hull too loose for
+    either."""
+    compared = record.get("hull_method", {})
+    detected = record["keypoints"] if compared.get("taken") else record
+    turned = detected.get("views_found_turned")
+    said = f" ({len(turned)} read turned)" if turned else ""
+    if compared.get("taken"):
+        return (
+            f"{said}, the hull method's skeleton taken (it lies {1000 * compared['rms_m']:.1f} "
+            f"mm from the hull, the detector's {1000 * compared['keypoints_rms_m']:.1f} mm)"
+        )
+    if record["arms_started_again"]:
+        return f"{said}, arms started again on the hull ({', '.join(record['arms_started_again'])})"
+    if record["hull_to_body"] >= LOOSE_HULL:
+        return f"{said}, {_loose(record)}"
+    return said
+
+
+def _loose(record: dict) -> str:
+    """What a hull too loose to check the fit on means, and what to do."""
+    unchecked = (
+        "the arms were not checked on the hull and are the detector's"
+        if record["method"] == "keypoints"
+        else "the fit was not refined on the hull"
+    )
+    return (
+        f"{unchecked}: the hull is {record['hull_to_body']:.1f} times the body's volume, too "
+        "loose to tell a limb from the room around it (few cameras, or masks wider than the "
+        "body); check the limbs in skeleton.png, and score the track in a camera left out "
+        "(--exclude, then `mvcap eval OUT --keypoints`)"
+    )
+
+
+def _left_out(record: dict) -> list[str]:
+    return [f"left out: {why}" for why in record.get("left_out", [])]
+
+
+def _off_image(record: dict) -> list[str]:
+    """The views where the subject runs off the image, and what that does to the fit."""
+    off = record.get("off_image", {})
+    if not off:
+        return []
+    views = ", ".join(f"{camera} ({'/'.join(sides)})" for camera, sides in off.items())
+    said = f"the subject runs off the image in {views}: those outlines were left out of the fit"
+    if len(off) == len(record["cameras"]):
+        said += (
+            ", and as it does in every view, the body beyond is in no view nor in the hull: "
+            "the fit may be far off there (check skeleton.png; a frame or cameras that see "
+            "the whole subject fit it)"
+        )
+    return [said]
