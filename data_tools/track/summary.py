@@ -31,7 +31,7 @@ def track_summary(tracker: Tracker, frames: list[str], out: Path) -> str:
         f"(edge {100 * tracker.model.edge:.1f} cm)",
         *_reliability_line(tracker),
         f"time         median {np.median(seconds):.2f} s per frame",
-        f"suspect      {_listed(suspect)}",
+        f"suspect      {_suspect(tracker, suspect, len(frames))}",
         f"missing      {carried}",
         f"written      {out / 'track.json'}, {out / 'model'}/",
         f"motion       {out / 'motion.bvh'}, {out / 'motion.glb'}, {out / 'joints.c3d'}",
@@ -46,9 +46,28 @@ def _reliability_line(tracker: Tracker) -> list[str]:
     model = tracker.options.model
     return [
         f"rho_p        not used: fewer than {100 * model.informative_share:.0f} % of the first "
-        f"mesh's vertices reach ZNCC {model.min_zncc} (its photo-consistency does not tell "
-        "this capture's surface apart); every vertex is in the model"
+        f"mesh's vertices reach ZNCC {model.min_zncc} (the cameras, few or far apart, do not "
+        "agree on this capture's surface), so nothing tells phantom volume from the body and "
+        "every vertex counts: the track is rho_c's; more cameras, closer together, let "
+        "rho_p work"
     ]
+
+
+def _suspect(tracker: Tracker, suspect: list[str], frames: int) -> str:
+    """The suspect frames, what that means and what to check."""
+    if not suspect:
+        return "none"
+    said = (
+        f"{_listed(suspect)} (the fit did not converge, or lies more than "
+        f"{tracker.options.suspect.jump:g} times farther from the mesh than the frames "
+        "before: check them with `mvcap view OUT` or `mvcap report OUT`"
+    )
+    if len(suspect) > frames / 3:
+        said += (
+            "; this many mean the model fits the meshes poorly: check the skeleton "
+            "(CAPTURE/skeleton.png) and the meshes (`mvcap report`)"
+        )
+    return said + ")"
 
 
 def _listed(items: list[str], separator: str = ", ", most: int = 10) -> str:
