@@ -48,7 +48,7 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench recon_speedup")
     parser.add_argument("--baseline", type=Path, help=f"source tree to compare ({BASELINE})")
     parser.add_argument("--capture", action="append", help="NAME=DIR, a synthetic capture")
-    parser.add_argument("--frames", default=":", help="slice over each capture's frames")
+    parser.add_argument("--frames", default=":", help="each capture's frames by number, A:B[:S]")
     parser.add_argument("--voxel", type=float, default=0.01, help="metres (default 0.01)")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each version (3)")
     args = parser.parse_args(argv)

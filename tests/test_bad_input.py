@@ -563,7 +563,12 @@ CASES = [
     _case("recon-without-masks", RECON, _rm("cap", "masks"), "{cap}: no masks/"),
     _case("recon-frames-not-integers", RECON + " --frames a:b", _nothing, "--frames 'a:b'"),
     _case("recon-frames-zero-step", RECON + " --frames ::0", _nothing, "step must not be zero"),
-    _case("recon-frames-select-nothing", RECON + " --frames 5:9", _nothing, "selects nothing"),
+    _case(
+        "recon-frames-select-nothing",
+        RECON + " --frames 5:9",
+        _nothing,
+        "selects no frame: it takes frame numbers",
+    ),
     _case("recon-voxel-zero", RECON + " --voxel 0", _nothing, "--voxel 0"),
     _case("recon-voxel-negative", RECON + " --voxel -0.01", _nothing, "--voxel -0.01"),
     _case("recon-voxel-nan", RECON + " --voxel nan", _nothing, "--voxel nan"),

@@ -4,11 +4,17 @@ from __future__ import annotations
 
 from data_tools.errors import CaptureError
 
+# What --frames takes, for help texts and errors.
+FRAMES_HELP = (
+    "frames by number, as their files are named: A:B those numbered A to B-1, A:B:S every "
+    "S-th of them, N frame N (e.g. 200:260, 200:260:2, ::2)"
+)
+
 
 def parse_slice(text: str, label: str = "--frames") -> slice:
-    """Python slice syntax over a list (``"A:B"``, ``"A:B:S"``, ``":5"``) or one index ``"N"``,
-    with a positive step (frames stay in time order); errors name the value as ``label`` (the
-    flag or the configuration key it came from)."""
+    """``"A:B"``, ``"A:B:S"``, ``":B"``, ... or one number ``"N"`` as a slice of frame numbers
+    (``N``: ``N:N+1``), with numbers >= 0 and a positive step (frames stay in time order);
+    errors name the value as ``label`` (the flag or the configuration key it came from)."""
     parts = text.split(":")
     if len(parts) > 3:
         raise CaptureError(f"{label} {text!r}: expected A:B or A:B:S")
@@ -16,27 +22,36 @@ def parse_slice(text: str, label: str = "--frames") -> slice:
         values = [int(p) if p.strip() else None for p in parts]
     except ValueError:
         raise CaptureError(f"{label} {text!r}: expected integers in A:B:S") from None
-    if len(values) == 1:
-        if values[0] is None:
-            raise CaptureError(f"{label}: empty selection")
-        index = values[0]
-        return slice(index, index + 1 if index != -1 else None)
+    if len(values) == 1 and values[0] is None:
+        raise CaptureError(f"{label}: empty selection")
     if len(values) == 3 and values[2] is not None and values[2] < 1:
         raise CaptureError(
             f"{label} {text!r}: step must not be zero"
             if values[2] == 0
             else f"{label} {text!r}: step must be positive (frames are kept in time order)"
         )
-    return slice(*values)
+    if any(v is not None and v < 0 for v in values[:2]):
+        raise CaptureError(f"{label} {text!r}: frame numbers are 0 or more ({FRAMES_HELP})")
+    return slice(values[0], values[0] + 1) if len(values) == 1 else slice(*values)
 
 
-def select(items: list, selection: str | None, label: str = "--frames") -> list:
-    """The items picked by ``selection`` (see :func:`parse_slice`); all of them for ``None``."""
+def select(frames: list[str], selection: str | None, label: str = "--frames") -> list[str]:
+    """The frame ids (``000200``) ``selection`` picks by their numbers (see
+    :func:`parse_slice`: ``200:260:2`` takes every other frame numbered 200 to 259 that there
+    is); all of them for ``None``."""
+    frames = list(frames)
     if selection is None:
-        return list(items)
-    picked = list(items)[parse_slice(selection, label)]
+        return frames
+    numbers = parse_slice(selection, label)
+    low = -1 if numbers.start is None else numbers.start
+    high = float("inf") if numbers.stop is None else numbers.stop
+    picked = [f for f in frames if low <= int(f) < high][:: numbers.step or 1]
     if not picked:
-        raise CaptureError(f"{label} {selection!r} selects nothing out of {len(items)} frames")
+        there = f"{frames[0]} .. {frames[-1]}" if frames else "none"
+        raise CaptureError(
+            f"{label} {selection!r} selects no frame: it takes frame numbers, and the "
+            f"{len(frames)} frames are {there}"
+        )
     return picked
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from data_tools.capture.selection import FRAMES_HELP
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.workers import add_worker_flags, execution
 
@@ -21,7 +22,7 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument("capture", type=Path, help="capture directory (needs masks/)")
     p.add_argument("out", type=Path, help="output directory")
-    p.add_argument("--frames", help="Python slice over the capture's frames, e.g. 0:10 or ::2")
+    p.add_argument("--frames", help=FRAMES_HELP)
     add_recon_flags(p)
     add_worker_flags(p, default="1")
     p.add_argument(

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from data_tools.capture.selection import FRAMES_HELP
 from data_tools.commands.flags import named_by_flags
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.track_flags import add_track_flags, track_settings
@@ -32,7 +33,7 @@ def add_parser(subparsers) -> None:
         metavar="FILE.toml",
         help="every parameter, in the layout of OUT/config.toml; flags given here override it",
     )
-    p.add_argument("--frames", help="Python slice over the capture's frames, e.g. 0:10 or ::2")
+    p.add_argument("--frames", help=FRAMES_HELP)
     add_recon_flags(p)
     add_track_flags(p)
     add_worker_flags(p, default="one per core")

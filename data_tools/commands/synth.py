@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from data_tools.capture.selection import FRAMES_HELP
 from data_tools.commands.workers import add_worker_flags, execution
 from data_tools.synth.registry import SCENES
 
@@ -15,7 +16,9 @@ HELP = "render a synthetic capture with ground truth"
 def add_parser(subparsers) -> None:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--seed", type=int, default=0, help="random seed (textures, cameras)")
-    common.add_argument("--frames", help="Python slice over the scene's frames, e.g. 6:11")
+    common.add_argument(
+        "--frames", help=f"the scene's {FRAMES_HELP}; a bvh scene's are its clip's frame numbers"
+    )
     common.add_argument("--cameras", type=int, default=15, help="number of cameras (default 15)")
     common.add_argument("--resolution", default="1024x768", help="image size WxH (default XGA)")
     common.add_argument("--force", action="store_true", help="replace OUT if it is not empty")

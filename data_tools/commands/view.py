@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from data_tools.capture.selection import FRAMES_HELP
 from data_tools.errors import CaptureError
 
 HELP = "write a 3D timeline of a run (meshes, skeletons, cameras) for the Rerun viewer"
@@ -23,7 +24,7 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--capture", type=Path, help="the capture, for the cameras' images (default: OUT's)"
     )
-    p.add_argument("--frames", help="Python slice over the run's frames, e.g. 0:10 or ::2")
+    p.add_argument("--frames", help=FRAMES_HELP)
     p.add_argument(
         "--output", type=Path, metavar="FILE.rrd", help="where to write (default OUT/view.rrd)"
     )

@@ -18,8 +18,9 @@ class RunOptions:
     """The ``[run]`` table.
 
     Attributes:
-        frames: Python slice over the capture's frames (``None``: all); it must keep the first
-            frame, which skeleton.json describes and the tracker starts from.
+        frames: the capture's frames by number, ``A:B[:S]`` or ``N``
+            (:func:`~data_tools.capture.selection.select`; ``None``: all); it must keep the
+            first frame, which skeleton.json describes and the tracker starts from.
         skeleton: the skeleton file, relative to the capture (default ``skeleton.json``).
         logs: the folder of the run logs, relative to OUT (default ``logs``).
     """

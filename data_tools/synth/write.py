@@ -25,14 +25,14 @@ def synthesise(
     scheduler: str | None = None,
 ) -> str:
     """Render scene ``name`` built with ``options`` (``seed``, ``n_cameras``, ``resolution``)
-    into ``out``, which is replaced only once complete; ``frames``: a slice over the scene's
-    frames; ``workers``, ``scheduler``: where the frames render
-    (:func:`data_tools.parallel.runner.run_frames`). Returns the capture's summary and its
-    ground-truth statistics."""
+    into ``out``, which is replaced only once complete; ``frames``: the scene's frames by
+    number (:func:`~data_tools.capture.selection.select`); ``workers``, ``scheduler``: where
+    the frames render (:func:`data_tools.parallel.runner.run_frames`). Returns the capture's
+    summary and its ground-truth statistics."""
     if not 2 <= options["n_cameras"] <= 200:
         raise CaptureError(f"--cameras {options['n_cameras']}: use 2 to 200 cameras")
     scene = make_scene(name, **options)
-    picked = select(range(len(scene.frame_ids)), frames)
+    picked = [scene.frame_ids.index(f) for f in select(scene.frame_ids, frames)]
     step = picked[1] - picked[0] if len(picked) > 1 else 1
     scene = scene.select(slice(picked[0], picked[-1] + 1, step))
     done, notes = [0], []

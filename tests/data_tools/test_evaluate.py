@@ -236,7 +236,7 @@ def test_methods_are_reused_only_while_made_from_the_same_inputs(run, tmp_path, 
     assert "eval: method icp: reusing" in capsys.readouterr().out
     other = tmp_path / "other"
     argv_other = ["recon", str(capture), str(other), "--voxel", "0.12", "--no-refine", "--quiet"]
-    assert main([*argv_other, "--frames", "3"]) == 0  # 000008
+    assert main([*argv_other, "--frames", "8"]) == 0
     for suffix in (".ply", ".vis.npz", ".json"):
         shutil.copy(other / "meshes" / f"000008{suffix}", out / "meshes" / f"000008{suffix}")
     assert main(argv) == 0

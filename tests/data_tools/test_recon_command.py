@@ -79,7 +79,11 @@ def test_complete_frames_are_skipped_and_broken_ones_redone(small, tmp_path, cap
     [
         (["--voxel", "big"], "--voxel 'big': expected a size in metres or auto"),
         (["--voxel", "-1"], "--voxel -1.0: expected metres"),
-        (["--frames", "5:9"], "--frames '5:9' selects nothing out of 2 frames"),
+        (
+            ["--frames", "5:9"],
+            "--frames '5:9' selects no frame: it takes frame numbers, and the 2 frames are "
+            "000000 .. 000001",
+        ),
     ],
 )
 def test_bad_options(small, tmp_path, capsys, extra, message):

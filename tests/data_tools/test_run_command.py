@@ -273,8 +273,8 @@ def test_forced_recon_change_redoes_every_frame(reference, capture, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(reference, out)
     argv = ["run", str(capture), str(out), "--workers", "1", "--quiet", "--voxel", "0.05"]
-    assert main([*argv, "--frames", ":3"]) == 1
-    assert main([*argv, "--frames", ":3", "--force"]) == 0
+    assert main([*argv, "--frames", ":7"]) == 1
+    assert main([*argv, "--frames", ":7", "--force"]) == 0
     # Only the selected frames remain, all made with the new voxel.
     assert sorted(p.name for p in (out / "meshes").glob("*.json")) == [
         f"{f:06d}.json" for f in (4, 5, 6)
@@ -286,7 +286,7 @@ def test_forced_recon_change_redoes_every_frame(reference, capture, tmp_path):
 def test_config_file_with_flags_over_it(capture, tmp_path, capsys):
     config = tmp_path / "run.toml"
     tables = {
-        "run": {"frames": ":2"},
+        "run": {"frames": ":6"},
         "recon": {"refine": False, "hull": {"voxel": 0.05}},
         "track": {"fps": 50.0, "tracker": {"method": "rho_c"}},
     }
@@ -295,7 +295,7 @@ def test_config_file_with_flags_over_it(capture, tmp_path, capsys):
     argv = ["run", str(capture), str(out), "--config", str(config), "--voxel", "0.04"]
     assert main([*argv, "--workers", "1", "--quiet"]) == 0
     saved = read_toml(out / "config.toml")
-    assert saved["run"]["frames"] == ":2" and saved["recon"]["refine"] is False
+    assert saved["run"]["frames"] == ":6" and saved["recon"]["refine"] is False
     assert saved["recon"]["hull"]["voxel"] == 0.04  # the flag wins over the file
     assert saved["track"]["fps"] == 50.0 and saved["track"]["tracker"]["method"] == "rho_c"
     assert read_json(out / "meshes" / "000004.json")["voxel"] == 0.04
@@ -400,7 +400,7 @@ BAD_INPUT = {
         "run.logs = '/tmp' leads outside",
     ),
     "config mismatch": (lambda t, cap: [str(cap), "--method", "icp"], "another configuration"),
-    "frames without the first": (lambda t, cap: [str(cap), "--frames", "1:3"], "first frame"),
+    "frames without the first": (lambda t, cap: [str(cap), "--frames", "5:7"], "first frame"),
     "zero workers": (lambda t, cap: [str(cap), "--workers", "0"], "--workers 0"),
     "workers and scheduler": (
         lambda t, cap: [str(cap), "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"],
