@@ -12,7 +12,7 @@ import numpy as np
 from data_tools.capture.timing import DEFAULT_FPS, read_fps
 from data_tools.errors import CaptureError
 from data_tools.files.images import read_image
-from data_tools.files.links import refuse_loop
+from data_tools.files.links import refuse_loops_in
 from data_tools.files.skeleton import read_skeleton
 from recon.calibration import read_colmap, read_easymocap
 from recon.calibration.common import image_size
@@ -116,7 +116,7 @@ def load_capture(root: Path, with_skeleton: bool = True) -> Capture:
     root = Path(root)
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
-    _refuse_loops(root)
+    refuse_loops_in(root)
     image_paths = _frame_files(root / "images", required=True)
     sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
     cameras, source = load_calibration(root, sizes)
@@ -166,7 +166,7 @@ def _frame_files(folder: Path, required: bool) -> dict[str, dict[str, Path]]:
         raise CaptureError(
             f"{folder}: folder not found (expected {folder.name}/<camera>/<frame>.png)"
         )
-    _refuse_loops(folder)
+    refuse_loops_in(folder)
     table = {}
     for cam_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
         files = {}
@@ -183,12 +183,6 @@ def _frame_files(folder: Path, required: bool) -> dict[str, dict[str, Path]]:
         if not files:
             raise CaptureError(f"{folder / cam}: no frames (<frame>.png with a numeric name)")
     return table
-
-
-def _refuse_loops(folder: Path) -> None:
-    """A looping link among a folder's entries would pass for a missing file or folder."""
-    for entry in folder.iterdir():
-        refuse_loop(entry)
 
 
 def _match_folders(folder: Path, names: list[str], table: dict) -> None:

@@ -20,3 +20,11 @@ def refuse_loop(path: Path) -> None:
                 f"{path}: symbolic links in a loop (it, or a folder above it, leads back to "
                 "itself): remove or re-point the link, or give another path"
             ) from None
+
+
+def refuse_loops_in(folder: Path) -> None:
+    """Refuse a looping link among the entries of ``folder`` (where there is one): it would
+    pass for a missing file or folder, or fail as one that exists."""
+    if Path(folder).is_dir():
+        for entry in Path(folder).iterdir():
+            refuse_loop(entry)

@@ -13,6 +13,7 @@ from data_tools.capture.timing import CAPTURE_INFO, write_fps
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import remove_temporaries
 from data_tools.files.images import read_image, write_image
+from data_tools.files.links import refuse_loops_in
 from data_tools.ingest.background import (
     Background,
     align_background,
@@ -79,6 +80,8 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
     images it has.
     """
     root = Path(root)
+    for folder in (root, root / "images", root / "masks"):
+        refuse_loops_in(folder)
     for name in ("images", "masks"):
         for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:
             remove_temporaries(folder)

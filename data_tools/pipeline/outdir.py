@@ -11,7 +11,7 @@ from pathlib import Path
 
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import remove_temporaries, write_bytes
-from data_tools.files.links import refuse_loop
+from data_tools.files.links import refuse_loops_in
 from data_tools.pipeline.record import LOCK
 from data_tools.reconstruction.files import MESHES
 
@@ -65,8 +65,7 @@ def locked(out: Path) -> Iterator[None]:
         except BlockingIOError:
             raise CaptureError(f"{out}: another `mvcap run` is writing here; wait for it") from None
         try:
-            for entry in out.iterdir():
-                refuse_loop(entry)
+            refuse_loops_in(out)
             remove_temporaries(out)
             remove_temporaries(out / MESHES)
             yield

@@ -8,6 +8,8 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 
 from data_tools.cli import main
@@ -105,3 +107,26 @@ def test_a_looping_link_inside_the_capture_is_named(base, tmp_path, capfd, name)
     assert main(["info", str(cap)]) == 1
     err = capfd.readouterr().err.splitlines()
     assert len(err) == 1 and f"{loop.parent}/{leaf}" in err[0] and LOOP in err[0], err
+
+
+def test_a_looping_camera_folder_stops_ingest_before_it_writes(base, tmp_path, capfd):
+    """From videos/: ingest writes images/<camera>/ without loading the capture first."""
+    cap = tmp_path / "cap"
+    shutil.copytree(base / "cap" / "calibration", cap / "calibration")
+    for camera in sorted(p.name for p in (base / "cap" / "images").iterdir()):
+        _video(cap / "videos" / f"{camera}.avi", (96, 72))
+    (cap / "images").mkdir()
+    loop = _loop(cap / "images", "cam01")
+    before = _snapshot(cap)
+    assert main(["ingest", str(cap), "--masks", "segmentation", "--quiet"]) == 1
+    err = capfd.readouterr().err.splitlines()
+    assert len(err) == 1 and str(loop) in err[0] and LOOP in err[0], err
+    assert _snapshot(cap) == before
+
+
+def _video(path: Path, size: tuple[int, int], frames: int = 3) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 25, size)
+    for _ in range(frames):
+        writer.write(np.full((size[1], size[0], 3), 90, np.uint8))
+    writer.release()
