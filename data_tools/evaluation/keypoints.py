@@ -21,6 +21,7 @@ from data_tools.detect.mediapipe_models import PoseDetector
 from data_tools.errors import CaptureError
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import read_json, write_json
+from data_tools.files.links import refuse_loops_in
 from data_tools.files.track import read_track
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.write import FIT_RECORD
@@ -33,6 +34,7 @@ RESULT = "eval_keypoints.json"
 def score_keypoints(out: Path, capture_root: Path, cameras: list[str] | None = None) -> list[str]:
     """Score OUT's track in the held-out cameras; returns the lines to print."""
     out, capture = Path(out), load_capture(capture_root)
+    refuse_loops_in(out)
     cameras = cameras or _held_out(capture.root)
     unknown = [c for c in cameras if c not in capture.camera_names]
     if unknown:
