@@ -47,10 +47,10 @@ def select(frames: list[str], selection: str | None, label: str = "--frames") ->
     high = float("inf") if numbers.stop is None else numbers.stop
     picked = [f for f in frames if low <= int(f) < high][:: numbers.step or 1]
     if not picked:
-        there = f"{frames[0]} .. {frames[-1]}" if frames else "none"
+        there = f"{frames[0]} .. {frames[-1]} ({len(frames)})" if frames else "none"
         raise CaptureError(
-            f"{label} {selection!r} selects no frame: it takes frame numbers, and the "
-            f"{len(frames)} frames are {there}"
+            f"{label} {selection!r} selects no frame: it takes frame numbers, and the frames "
+            f"are {there}"
         )
     return picked
 

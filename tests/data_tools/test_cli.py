@@ -37,8 +37,8 @@ def test_info_summarises_a_capture(paper_cg_small):
         ),
         (
             ["synth", "paper-cg", "{tmp}/x", "--frames", "30:40"],
-            "--frames '30:40' selects no frame: it takes frame numbers, and the 19 frames are "
-            "000000 .. 000018",
+            "--frames '30:40' selects no frame: it takes frame numbers, and the frames are "
+            "000000 .. 000018 (19)",
         ),
         (["synth", "paper-cg", "{tmp}/x", "--cameras", "1"], "--cameras 1: use 2 to 200 cameras"),
     ],

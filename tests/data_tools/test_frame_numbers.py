@@ -4,6 +4,8 @@ since --frames was positions in the capture's list."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from data_tools.capture.selection import select
@@ -32,15 +34,15 @@ def test_frames_are_picked_by_their_numbers(selection, picked):
     [
         (
             "0:30",
-            "--frames '0:30' selects no frame: it takes frame numbers, and the 30 frames "
-            "are 000200 .. 000258",
+            "--frames '0:30' selects no frame: it takes frame numbers, and the frames are "
+            "000200 .. 000258 (30)",
         ),
         ("203", "--frames '203' selects no frame"),
         ("-5:", "--frames '-5:': frame numbers are 0 or more (frames by number"),
     ],
 )
 def test_a_selection_of_no_frame_says_what_it_takes(selection, message):
-    with pytest.raises(CaptureError, match="^" + message.replace("(", r"\(").replace(".", r"\.")):
+    with pytest.raises(CaptureError, match="^" + re.escape(message)):
         select(FRAMES, selection)
 
 

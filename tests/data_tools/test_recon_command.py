@@ -81,8 +81,8 @@ def test_complete_frames_are_skipped_and_broken_ones_redone(small, tmp_path, cap
         (["--voxel", "-1"], "--voxel -1.0: expected metres"),
         (
             ["--frames", "5:9"],
-            "--frames '5:9' selects no frame: it takes frame numbers, and the 2 frames are "
-            "000000 .. 000001",
+            "--frames '5:9' selects no frame: it takes frame numbers, and the frames are "
+            "000000 .. 000001 (2)",
         ),
     ],
 )
