@@ -34,3 +34,18 @@ def dead_pid() -> int:
     child = subprocess.Popen([sys.executable, "-c", ""])
     child.wait()
     return child.pid
+
+
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory) -> Path:
+    """``cap``: paper-cg, frames 0-1, 4 cameras at 96x72; ``out``: its hulls (`recon
+    --no-refine`), tracked by `full`. Copy what a test changes."""
+    from data_tools.cli import main
+
+    root = tmp_path_factory.mktemp("small-run")
+    cap, out = root / "cap", root / "out"
+    synth = ["synth", "paper-cg", str(cap), "--frames", "0:2", "--cameras", "4"]
+    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
+    assert main(["recon", str(cap), str(out), "--no-refine", "--quiet"]) == 0
+    assert main(["track", str(cap), str(out), "--quiet"]) == 0
+    return root

@@ -18,18 +18,6 @@ MIDDLEBURY = Path(__file__).resolve().parents[3] / "shared" / "data" / "middlebu
 LOOP = "symbolic links in a loop"
 
 
-@pytest.fixture(scope="module")
-def base(tmp_path_factory) -> Path:
-    """``cap``: paper-cg, 2 frames, 4 cameras at 96x72; ``out``: its hulls, tracked."""
-    root = tmp_path_factory.mktemp("loops")
-    cap, out = root / "cap", root / "out"
-    synth = ["synth", "paper-cg", str(cap), "--frames", "0:2", "--cameras", "4"]
-    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
-    assert main(["recon", str(cap), str(out), "--no-refine", "--quiet"]) == 0
-    assert main(["track", str(cap), str(out), "--quiet"]) == 0
-    return root
-
-
 def _loop(folder: Path, name: str = "loopA") -> Path:
     """``folder/name`` -> ``folder/name.b`` -> ``folder/name``."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -69,38 +57,38 @@ COMMANDS = {
 
 
 @pytest.mark.parametrize("argv", COMMANDS.values(), ids=COMMANDS.keys())
-def test_a_looping_output_is_refused_before_any_work(base, tmp_path, capfd, argv):
+def test_a_looping_output_is_refused_before_any_work(small_run, tmp_path, capfd, argv):
     loop = _loop(tmp_path / "here")
-    before = _snapshot(base)
-    paths = dict(cap=base / "cap", out=base / "out", middlebury=MIDDLEBURY, loop=loop)
+    before = _snapshot(small_run)
+    paths = dict(cap=small_run / "cap", out=small_run / "out", middlebury=MIDDLEBURY, loop=loop)
     words = argv.format(**paths).split()
     _refused(words, capfd, Path(next(w for w in words if w.startswith(str(loop)))))
     assert sorted(p.name for p in loop.parent.iterdir()) == ["loopA", "loopA.b"]
-    assert _snapshot(base) == before
+    assert _snapshot(small_run) == before
 
 
 @pytest.mark.parametrize("command", ["recon", "run"])
-def test_a_looping_link_inside_out_is_refused_before_any_work(base, tmp_path, capfd, command):
+def test_a_looping_link_inside_out_is_refused_before_any_work(small_run, tmp_path, capfd, command):
     out = tmp_path / "out"
-    shutil.copytree(base / "out", out, symlinks=True)
+    shutil.copytree(small_run / "out", out, symlinks=True)
     shutil.rmtree(out / "meshes")
     loop = _loop(out, "meshes")
     before = _snapshot(out)
-    _refused([command, str(base / "cap"), str(out), "--no-refine", "--quiet"], capfd, loop)
+    _refused([command, str(small_run / "cap"), str(out), "--no-refine", "--quiet"], capfd, loop)
     assert _snapshot(out) == before
 
 
 @pytest.mark.parametrize("name", ["masks", "skeleton.json", "images/cam01"])
-def test_a_looping_link_inside_the_capture_is_named(base, tmp_path, capfd, name):
+def test_a_looping_link_inside_the_capture_is_named(small_run, tmp_path, capfd, name):
     cap = tmp_path / "cap"
     cap.mkdir()
-    for entry in (base / "cap").iterdir():
+    for entry in (small_run / "cap").iterdir():
         (cap / entry.name).symlink_to(entry)
     folder, _, leaf = name.rpartition("/")
     if folder:
         (cap / folder).unlink()
         (cap / folder).mkdir()
-        for entry in (base / "cap" / folder).iterdir():
+        for entry in (small_run / "cap" / folder).iterdir():
             (cap / folder / entry.name).symlink_to(entry)
     (cap / name).unlink()
     loop = _loop(cap / folder, leaf)
@@ -109,11 +97,11 @@ def test_a_looping_link_inside_the_capture_is_named(base, tmp_path, capfd, name)
     assert len(err) == 1 and f"{loop.parent}/{leaf}" in err[0] and LOOP in err[0], err
 
 
-def test_a_looping_camera_folder_stops_ingest_before_it_writes(base, tmp_path, capfd):
+def test_a_looping_camera_folder_stops_ingest_before_it_writes(small_run, tmp_path, capfd):
     """From videos/: ingest writes images/<camera>/ without loading the capture first."""
     cap = tmp_path / "cap"
-    shutil.copytree(base / "cap" / "calibration", cap / "calibration")
-    for camera in sorted(p.name for p in (base / "cap" / "images").iterdir()):
+    shutil.copytree(small_run / "cap" / "calibration", cap / "calibration")
+    for camera in sorted(p.name for p in (small_run / "cap" / "images").iterdir()):
         _video(cap / "videos" / f"{camera}.avi", (96, 72))
     (cap / "images").mkdir()
     loop = _loop(cap / "images", "cam01")

@@ -8,22 +8,15 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-import pytest
-
 from data_tools.cli import main
+from data_tools.files.jsonio import read_json, write_json
 from data_tools.report.style import METHOD_LABELS
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory) -> Path:
-    """``cap``: paper-cg, 2 frames, 4 cameras at 96x72; ``out``: its hulls, tracked by full."""
-    root = tmp_path_factory.mktemp("report")
-    cap, out = root / "cap", root / "out"
-    synth = ["synth", "paper-cg", str(cap), "--frames", "0:2", "--cameras", "4"]
-    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
-    assert main(["recon", str(cap), str(out), "--no-refine", "--quiet"]) == 0
-    assert main(["track", str(cap), str(out), "--quiet"]) == 0
-    return root
+def _copy(small_run: Path, tmp_path: Path) -> Path:
+    out = tmp_path / "out"
+    shutil.copytree(small_run / "out", out)
+    return out
 
 
 def _page(out: Path) -> str:
@@ -31,28 +24,25 @@ def _page(out: Path) -> str:
     return (out / "report" / "index.html").read_text(encoding="utf-8")
 
 
-def test_the_method_comes_from_track_json(run):
-    page = _page(run / "out")
+def test_the_method_comes_from_track_json(small_run, tmp_path):
+    page = _page(_copy(small_run, tmp_path))
     assert f"Track: track.json: {METHOD_LABELS['full']}, 2 frames" in page
     assert "unknown method" not in page
 
 
-def test_the_capture_comes_from_run_json(run):
-    page = _page(run / "out")
+def test_the_capture_comes_from_run_json(small_run, tmp_path):
+    out = _copy(small_run, tmp_path)
+    page = _page(out)
     assert "no capture" not in page
     assert {"camera_layout.png", "overlay_000000.png"} <= {
-        p.name for p in (run / "out" / "report").iterdir()
+        p.name for p in (out / "report").iterdir()
     }
 
 
-def test_a_recorded_capture_that_is_gone_is_said(run, tmp_path):
-    out = tmp_path / "out"
-    shutil.copytree(run / "out", out)
-    cap = run / "cap"
-    moved = cap.rename(run / "moved")
-    try:
-        page = _page(out)
-    finally:
-        moved.rename(cap)
-    assert f"the capture {out / 'run.json'} names, {cap}, is not there any more" in page
+def test_a_recorded_capture_that_is_gone_is_said(small_run, tmp_path):
+    out = _copy(small_run, tmp_path)
+    gone = tmp_path / "gone"
+    write_json(out / "run.json", read_json(out / "run.json") | {"capture": str(gone)})
+    page = _page(out)
+    assert f"the capture {out / 'run.json'} names, {gone}, is not there any more" in page
     assert "no capture (give --capture)" in page

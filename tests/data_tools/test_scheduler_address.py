@@ -13,8 +13,6 @@ from pathlib import Path
 
 import pytest
 
-from data_tools.cli import main
-
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -44,12 +42,9 @@ def http_server():
         server.wait()
 
 
-@pytest.fixture(scope="module")
-def capture(tmp_path_factory) -> Path:
-    cap = tmp_path_factory.mktemp("scheduler") / "cap"
-    synth = ["synth", "paper-cg", str(cap), "--frames", "0:2", "--cameras", "4"]
-    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
-    return cap
+@pytest.fixture
+def capture(small_run) -> Path:
+    return small_run / "cap"
 
 
 @pytest.mark.parametrize(

@@ -27,12 +27,9 @@ def clusters(monkeypatch) -> list[int]:
     return sizes
 
 
-@pytest.fixture(scope="module")
-def capture(tmp_path_factory) -> Path:
-    cap = tmp_path_factory.mktemp("workers") / "cap"
-    synth = ["synth", "paper-cg", str(cap), "--frames", "0:2", "--cameras", "4"]
-    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
-    return cap
+@pytest.fixture
+def capture(small_run) -> Path:
+    return small_run / "cap"
 
 
 def test_workers_are_capped_at_the_frames_to_do(capture, tmp_path, capsys, clusters):
