@@ -17,16 +17,17 @@ RANK = {
     "parallel": 1,
     "capture": 2,
     "detect": 2,
-    "ingest": 3,
-    "synth": 3,
-    "reconstruction": 3,
-    "track": 3,
-    "skeleton": 3,
-    "pipeline": 4,
-    "evaluation": 5,
-    "report": 6,
-    "commands": 7,
-    "cli": 8,
+    "keypoints": 3,
+    "ingest": 4,
+    "synth": 4,
+    "reconstruction": 4,
+    "track": 4,
+    "skeleton": 4,
+    "pipeline": 5,
+    "evaluation": 6,
+    "report": 7,
+    "commands": 8,
+    "cli": 9,
 }
 
 
@@ -70,7 +71,11 @@ def test_no_import_runs_up_the_layers(path):
 
 @pytest.mark.parametrize(
     "package, forbidden",
-    [("recon", ("tracking", "data_tools")), ("tracking", ("recon", "data_tools"))],
+    [
+        ("recon", ("tracking", "data_tools")),
+        ("tracking", ("recon", "data_tools")),
+        ("checks", ("recon", "tracking", "data_tools")),
+    ],
 )
 def test_libraries_do_not_import_each_other_or_data_tools(package, forbidden):
     for path in modules(package):

@@ -14,6 +14,7 @@ from functools import reduce
 
 import numpy as np
 
+from checks.numbers import between, check, counts, positive
 from tracking.errors import TrackingError
 from tracking.pose import Pose, PoseSpace
 from tracking.terms.base import NormalEquations, Term
@@ -30,19 +31,28 @@ class ConvergenceCriteria:
         step: stop once no joint moves farther than this in an outer iteration, in units of
             the mesh resolution (the model's median edge).
         lm_iterations: accepted Levenberg-Marquardt steps per correspondence refresh.
+        stall: stop once this many refreshes in a row leave the lowest energy so far lower by
+            less than ``relative_energy``, keeping the pose of the lowest: the correspondences
+            then cycle between sets (an ICP limit cycle; on the Pose2Sim demo's four-camera
+            meshes 9 of 50 frames alternated between two energies 0.04 % apart until the cap).
     """
 
     max_iteration: int = 30
     relative_energy: float = 1e-6
     step: float = 0.1
     lm_iterations: int = 2
+    stall: int = 3
 
     def __post_init__(self):
-        for name in ("max_iteration", "lm_iterations"):
-            if getattr(self, name) < 1:
-                raise TrackingError(f"{name} {getattr(self, name)}: must be at least 1")
-        if not (self.relative_energy >= 0 and self.step >= 0):
-            raise TrackingError("the convergence tolerances must be >= 0")
+        check(
+            self,
+            TrackingError,
+            max_iteration=counts(1, 10_000),
+            relative_energy=between(0, 1),
+            step=between(0, 100),
+            lm_iterations=counts(1, 1000),
+            stall=counts(1, 10_000),
+        )
 
     @classmethod
     def for_metric(cls, metric: str, **overrides) -> ConvergenceCriteria:
@@ -61,12 +71,22 @@ class LMOptions:
         initial_damping: lambda at the start of a frame (multiplies ``diag(H)``).
         min_damping: lambda never falls below this, which bounds steps along directions the
             data do not constrain (the twist of a round limb about its own axis).
-        max_rejections: rejected steps in a row before the inner loop gives up.
+        max_rejections: rejected steps in a row before the inner loop gives up (at most 30:
+            each rejection doubles the factor the damping grows by, which after 30 is 2^465).
     """
 
     initial_damping: float = 1e-3
     min_damping: float = 1e-7
     max_rejections: int = 10
+
+    def __post_init__(self):
+        check(
+            self,
+            TrackingError,
+            initial_damping=positive(1e6),
+            min_damping=between(0, 1e6),
+            max_rejections=counts(1, 30),
+        )
 
 
 @dataclass(frozen=True)
@@ -104,6 +124,7 @@ def fit(
     timings = timings or Timings()
     energy = _refresh(terms, pose)
     damping, lm_steps = lm.initial_damping, 0
+    lowest, stalled = (energy, pose), 0
     for iteration in range(1, criteria.max_iteration + 1):
         new_pose, damping, steps = _lm_inner(terms, space, pose, damping, criteria, lm, timings)
         lm_steps += steps
@@ -114,6 +135,11 @@ def fit(
         energy = new_energy
         if steps == 0 or settled or moved <= criteria.step:
             return FitResult(pose, energy, iteration, lm_steps, True)
+        stalled = 0 if energy < lowest[0] * (1 - criteria.relative_energy) else stalled + 1
+        if stalled == 0:
+            lowest = (energy, pose)
+        elif stalled >= criteria.stall:
+            return FitResult(lowest[1], _refresh(terms, lowest[1]), iteration, lm_steps, True)
     return FitResult(pose, energy, criteria.max_iteration, lm_steps, False)
 
 

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from checks.files import inside
 from data_tools.capture.timing import DEFAULT_FPS, read_fps
 from data_tools.errors import CaptureError
 from data_tools.files.images import read_image
@@ -21,6 +22,9 @@ from recon.errors import CalibrationError
 from tracking.skeleton import Skeleton
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+# CAP/ingest/<frame>.json: how `mvcap ingest` made a frame; <frame>.pending while it writes it
+INGEST_RECORDS = "ingest"
+PENDING = ".pending"
 _FRAME_RE = re.compile(r"^(\d+)$")
 _MAX_LISTED = 8
 
@@ -37,6 +41,8 @@ class Capture:
         skeleton: the skeleton at the first frame, or ``None`` without ``skeleton.json``.
         declared_fps: frame numbers per second from ``capture.json``, ``None`` without one
             (:mod:`data_tools.capture.timing`); :attr:`fps` gives the rate to use.
+        pending: frames left out because `mvcap ingest` is writing them, or was killed while
+            it did (``CAP/ingest/<frame>.pending``).
     """
 
     root: Path
@@ -47,6 +53,7 @@ class Capture:
     image_paths: dict[str, dict[str, Path]]
     mask_paths: dict[str, dict[str, Path]] | None
     declared_fps: float | None = None
+    pending: tuple[str, ...] = ()
 
     @property
     def fps(self) -> float:
@@ -65,6 +72,31 @@ class Capture:
     def ground_truth(self) -> Path | None:
         path = self.root / "ground_truth"
         return path if path.is_dir() else None
+
+    def without(self, names: tuple[str, ...] | list[str]) -> Capture:
+        """The capture without the cameras ``names`` (held out of every step, to score the
+        result in them); at least two cameras must stay."""
+        unknown = [name for name in names if name not in self.camera_names]
+        if unknown:
+            raise CaptureError(
+                f"exclude {','.join(unknown)}: no such camera ({', '.join(self.camera_names)})"
+            )
+        if not names:
+            return self
+        kept = tuple(cam for cam in self.cameras if cam.name not in names)
+        if len(kept) < 2:
+            raise CaptureError(f"exclude {','.join(names)}: leaves {len(kept)} camera, need two")
+        masks = self.mask_paths
+
+        def keep(table: dict) -> dict:
+            return {name: files for name, files in table.items() if name not in names}
+
+        return replace(
+            self,
+            cameras=kept,
+            image_paths=keep(self.image_paths),
+            mask_paths=None if masks is None else keep(masks),
+        )
 
     def camera(self, name: str) -> Camera:
         for cam in self.cameras:
@@ -109,34 +141,61 @@ class Capture:
             )
 
 
-def load_capture(root: Path, with_skeleton: bool = True) -> Capture:
+def load_capture(root: Path, with_skeleton: bool = True, images_only: bool = False) -> Capture:
     """Load and validate a capture directory, failing with one line that names the file;
     without ``with_skeleton`` its skeleton.json is not read (``mvcap skeleton --force``
-    replaces one that may be broken)."""
+    replaces one that may be broken). The frames `mvcap ingest` has not finished writing are
+    left out; ``images_only`` keeps them and reads no masks (for making masks anew)."""
     root = Path(root)
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
     refuse_loops_in(root)
-    image_paths = _frame_files(root / "images", required=True)
-    sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
-    cameras, source = load_calibration(root, sizes)
-    names = [cam.name for cam in cameras]
-    _match_folders(root / "images", names, image_paths)
+    pending = () if images_only else pending_frames(root)
+    try:
+        image_paths = _frame_files(root / "images", required=True, leave_out=frozenset(pending))
+        sizes = {cam: image_size(next(iter(files.values()))) for cam, files in image_paths.items()}
+        cameras, source = load_calibration(root, sizes)
+        names = [cam.name for cam in cameras]
+        _match_folders(root / "images", names, image_paths)
+    except CaptureError as exc:
+        if not pending:
+            raise
+        raise CaptureError(
+            f"{exc}; {len(pending)} frame(s) left out, which `mvcap ingest` has not finished: "
+            "run it again"
+        ) from None
     frames = _common_frames(root / "images", image_paths)
     mask_paths = None
-    if (root / "masks").is_dir():
-        mask_paths = _frame_files(root / "masks", required=False)
+    if (root / "masks").is_dir() and not images_only:
+        mask_paths = _frame_files(root / "masks", required=False, leave_out=frozenset(pending))
         _match_folders(root / "masks", names, mask_paths)
         _require_frames(root / "masks", mask_paths, frames)
     for cam in cameras:
         for frame in (frames[0], frames[-1]):
             _check_header(image_paths[cam.name][frame], cam)
     path = root / "skeleton.json"
-    skeleton = read_skeleton(path) if with_skeleton and path.exists() else None
+    skeleton = None
+    if with_skeleton and path.exists():  # a link out of the capture is refused, as in `run`
+        skeleton = read_skeleton(inside(root, path.name, CaptureError, str(path)))
     fps = read_fps(root)
     return Capture(
-        root, tuple(cameras), tuple(frames), source, skeleton, image_paths, mask_paths, fps
+        root,
+        tuple(cameras),
+        tuple(frames),
+        source,
+        skeleton,
+        image_paths,
+        mask_paths,
+        fps,
+        tuple(sorted(pending, key=int)),
     )
+
+
+def pending_frames(root: Path) -> tuple[str, ...]:
+    """Frames whose files `mvcap ingest` is writing, or was writing when it was killed."""
+    folder = Path(root) / INGEST_RECORDS
+    names = [p.name[: -len(PENDING)] for p in folder.glob(f"*{PENDING}")] if folder.is_dir() else []
+    return tuple(name for name in names if _FRAME_RE.match(name))
 
 
 def load_calibration(
@@ -161,7 +220,9 @@ def load_calibration(
     )
 
 
-def _frame_files(folder: Path, required: bool) -> dict[str, dict[str, Path]]:
+def _frame_files(
+    folder: Path, required: bool, leave_out: frozenset = frozenset()
+) -> dict[str, dict[str, Path]]:
     if not folder.is_dir():
         raise CaptureError(
             f"{folder}: folder not found (expected {folder.name}/<camera>/<frame>.png)"
@@ -171,6 +232,8 @@ def _frame_files(folder: Path, required: bool) -> dict[str, dict[str, Path]]:
     for cam_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
         files = {}
         for path in sorted(cam_dir.iterdir()):
+            if path.stem in leave_out:
+                continue
             if path.suffix.lower() in IMAGE_SUFFIXES and _FRAME_RE.match(path.stem):
                 if path.stem in files:
                     raise CaptureError(f"{path}: frame {path.stem} exists in two formats")

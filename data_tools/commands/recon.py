@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from data_tools.capture.selection import FRAMES_HELP
+from data_tools.commands.flags import add_exclude_flag, camera_selection
 from data_tools.commands.recon_flags import add_recon_flags, recon_options
 from data_tools.commands.workers import add_worker_flags, execution
 
@@ -23,6 +24,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("capture", type=Path, help="capture directory (needs masks/)")
     p.add_argument("out", type=Path, help="output directory")
     p.add_argument("--frames", help=FRAMES_HELP)
+    add_exclude_flag(p)
     add_recon_flags(p)
     add_worker_flags(p, default="1")
     p.add_argument(
@@ -35,6 +37,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
+    from data_tools.pipeline.derived import removal_note
     from data_tools.pipeline.recon_step import FRAMES_RECORD
     from data_tools.pipeline.run import reconstruct_capture
 
@@ -50,6 +53,7 @@ def run(args) -> int:
             note = f" ({outcome.reason})" if outcome.reason else ""
             say(f"{where}: {outcome.vertices} vertices, {outcome.seconds:.1f} s{note}")
 
+    cameras = camera_selection(args)
     outcomes = reconstruct_capture(
         args.capture,
         args.out,
@@ -57,7 +61,9 @@ def run(args) -> int:
         options,
         how,
         progress,
-        lambda note: print(f"recon: {note}"),
+        lambda names: print(f"recon: {removal_note(names)}"),
+        cameras,
+        on_workers=lambda note: print(f"recon: {note}"),
     )
     skipped = [o for o in outcomes if o.status == "skipped"]
     for outcome in skipped:

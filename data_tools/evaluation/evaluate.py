@@ -35,6 +35,8 @@ from data_tools.files.track import (
     track_from_record,
     tracker_method,
 )
+from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.outdir import locked
 from data_tools.reconstruction.files import MESHES, mesh_frames, read_frame_records
 from recon.mesh_io import read_ply
 
@@ -60,15 +62,17 @@ def score_run(
     if gt is not None and not gt.is_dir():
         raise CaptureError(f"--gt {gt}: not a folder (expected CAPTURE/ground_truth)")
     capture = capture or (gt.parent if gt else None)
-    if methods:
-        if capture is None:
-            raise CaptureError("--methods needs the capture: give --capture or --gt")
-        run_methods(capture, out, methods, force, say)
-    with distances_file(out) as keep:
-        result = evaluate(out, gt, methods, options, keep)
-    result["capture"] = str(capture.resolve()) if capture else None
-    write_json(out / EVAL, result)
-    write_tables(out, result)
+    if methods and capture is None:
+        raise CaptureError("--methods needs the capture: give --capture or --gt")
+    with locked(out):
+        if methods:
+            run_methods(capture, out, methods, force, say)
+        with distances_file(out) as keep:
+            result = evaluate(out, gt, methods, options, keep)
+        result["capture"] = str(capture.resolve()) if capture else None
+        write_json(out / EVAL, result)
+        write_tables(out, result)
+        made_from_meshes(out)
     return describe(result, out)
 
 

@@ -29,6 +29,7 @@ from urllib.parse import quote, unquote
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from checks.files import read_text
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import streamed
 from tracking.skeleton import Skeleton
@@ -36,6 +37,7 @@ from tracking.skeleton import Skeleton
 ROTATION_CHANNELS = ("Zrotation", "Xrotation", "Yrotation")
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 _LEAF_TAIL = 0.25
+MAX_VALUE = 1e6  # of an OFFSET or channel value read: 10 km in centimetres, 1e6 degrees
 
 
 def write_bvh(
@@ -157,10 +159,7 @@ class BvhMotion:
 def read_bvh(path: Path) -> BvhMotion:
     """Read a BVH file and compute its node rotations and positions for every frame."""
     path = Path(path)
-    try:
-        tokens = path.read_text(encoding="ascii").split()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CaptureError(f"{path}: cannot read ({exc})") from None
+    tokens = read_text(path, "motion", CaptureError, "BVH file", encoding="ascii").split()
     try:
         return _parse(tokens)
     except (ValueError, IndexError) as exc:
@@ -203,6 +202,8 @@ def _parse(tokens: list[str]) -> BvhMotion:
     if values.size != n_frames * width:
         raise ValueError(f"{values.size} motion values for {n_frames} frames of {width} channels")
     offsets = np.array(offsets, dtype=np.float64).reshape(-1, 3)
+    if not all(np.all(np.abs(a) <= MAX_VALUE) for a in (offsets, values)):  # NaN fails too
+        raise ValueError(f"an OFFSET or channel value is not a number of size <= {MAX_VALUE:g}")
     rotations, positions = _forward(parents, offsets, channels, values.reshape(n_frames, width))
     return BvhMotion(names, np.array(parents), frame_time, positions, offsets, rotations)
 

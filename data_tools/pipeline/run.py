@@ -19,20 +19,21 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
-from data_tools.capture.load import Capture, load_capture
-from data_tools.capture.selection import select
+from data_tools.capture.load import load_capture
+from data_tools.capture.selection import CameraSelection, select
 from data_tools.errors import CaptureError
 from data_tools.files import toml
-from data_tools.files.skeleton import read_skeleton
 from data_tools.parallel.runner import check_scheduler, process_memory
 from data_tools.pipeline.config import Execution, RunConfig
+from data_tools.pipeline.derived import recon_starts, removal_note
+from data_tools.pipeline.keypoint_step import held_out, held_out_lines, keypoint_step
 from data_tools.pipeline.log import RunLog
 from data_tools.pipeline.outdir import check_apart, clear_meshes, locked, restored_on_failure
+from data_tools.pipeline.plan import Plan, capture_with_masks, make_plan
 from data_tools.pipeline.recon_step import (
     FRAMES_RECORD,
     describe,
@@ -52,25 +53,11 @@ from data_tools.pipeline.track_step import is_current, track_fingerprint, track_
 from data_tools.reconstruction.files import MESHES
 from data_tools.reconstruction.frames import FrameOutcome
 from data_tools.reconstruction.options import ReconOptions
+from data_tools.track.keypoints import KeypointSource
 from data_tools.track.observations import required_skeleton, tracked_frames
 from data_tools.track.outputs import existing_outputs
 from data_tools.track.settings import TrackSettings
 from data_tools.track.summary import progress_line
-from tracking.skeleton import Skeleton
-
-
-@dataclass(frozen=True)
-class Plan:
-    """What a run does, checked before anything is written.
-
-    Attributes:
-        capture: the loaded capture; ``skeleton``: its skeleton at the first frame.
-        frames: the frame ids to reconstruct and track.
-    """
-
-    capture: Capture
-    skeleton: Skeleton
-    frames: list[str]
 
 
 def run_pipeline(capture_root: Path, out: Path, config: RunConfig, how: Execution) -> str:
@@ -88,26 +75,16 @@ def run_pipeline(capture_root: Path, out: Path, config: RunConfig, how: Executio
             log.line(f"mvcap run {capture_root} {out}")
             log.line(f"execution: {how.describe()}")
             log.block("configuration:", toml.dumps(tables))
-            lines = [f"run          {out}"]
+            lines = [f"run          {out}", *held_out_lines(plan.capture, config.cameras)]
             lines += _reconstruct(out, plan, config.recon, how, log)
+            lines += keypoint_step(
+                plan.capture, plan.skeleton, plan.frames, config.track, how.quiet, log.line
+            )
             lines += _track(out, plan, config.track, how, log)
             lines.append(f"log          {log.path}")
             log.line(f"driver peak resident memory {process_memory()['peak_rss_mib']} MiB")
             log.line("finished")
     return "\n".join(lines)
-
-
-def make_plan(capture_root: Path, config: RunConfig) -> Plan:
-    """Check the capture, the frames and the skeleton."""
-    capture = _capture_with_masks(capture_root)
-    frames = select(capture.frames, config.run.frames, "frames")
-    if frames[0] != capture.frames[0]:
-        raise CaptureError(
-            f"frames {config.run.frames}: leaves out the capture's first frame "
-            f"{capture.frames[0]}, which skeleton.json describes and tracking starts from"
-        )
-    skeleton = _skeleton(capture, capture_root / config.run.skeleton)
-    return Plan(capture, skeleton, frames)
 
 
 def reconstruct_capture(
@@ -117,16 +94,22 @@ def reconstruct_capture(
     options: ReconOptions,
     how: Execution,
     on_outcome: Callable[[FrameOutcome, list[str]], None] = lambda outcome, frames: None,
+    on_removed: Callable[[list[str]], None] = lambda names: None,
+    cameras: CameraSelection | None = None,
     on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
-    """`mvcap recon`: the recon step alone. ``how.force`` redoes the frames that are complete
-    and accepts other options than OUT's, after which OUT keeps only this step's frames.
-    ``on_outcome`` is called with each frame's outcome and the frames selected, ``on_workers``
-    with why fewer local workers start than asked for."""
+    """`mvcap recon`: the recon step alone, without the ``cameras`` held out. ``how.force``
+    redoes the frames that are complete and accepts other options than OUT's, after which OUT
+    keeps only this step's frames. ``on_outcome`` is called with each frame's outcome and the
+    frames selected, ``on_removed`` with what was made from the meshes the step changed, now
+    removed, ``on_workers`` with why fewer local workers start than asked for."""
     check_apart(capture_root, out)
+    cameras = cameras or CameraSelection()
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
-    frames = select(_capture_with_masks(capture_root).frames, selection)
-    tables = {"recon": toml.to_dict(options)}
+    capture = capture_with_masks(capture_root)
+    capture.without(cameras.exclude)
+    frames = select(capture.frames, selection)
+    tables = {"recon": toml.to_dict(options), "cameras": toml.to_dict(cameras)}
     _checked(out, None, tables, how.force)
     if how.scheduler is not None:
         check_scheduler(how.scheduler)
@@ -140,7 +123,16 @@ def reconstruct_capture(
 
         begin(out, capture_root, tables, how.force, same_capture=False)
         outcomes = reconstruct_step(
-            capture_root, out, frames, options, how, how.force, seen, on_workers
+            capture_root,
+            out,
+            frames,
+            options,
+            how,
+            how.force,
+            seen,
+            on_removed,
+            cameras.exclude,
+            on_workers=on_workers,
         )
         if all(o.status == "skipped" for o in outcomes):
             first, more = outcomes[0], len(outcomes) - 1
@@ -158,25 +150,31 @@ def track_capture(
     settings: TrackSettings,
     force: bool,
     on_frame: Callable = lambda frame, result: None,
+    cameras: CameraSelection | None = None,
 ) -> str:
-    """`mvcap track`: the tracking step alone, from ``meshes``; refuses to replace earlier
-    tracking outputs without ``force``. Returns the summary to print."""
+    """`mvcap track`: the tracking step alone, from ``meshes``, with the keypoints of the
+    cameras not held out; refuses to replace earlier tracking outputs without ``force``.
+    Returns the summary to print."""
     check_apart(capture_root, out)
+    cameras = cameras or CameraSelection()
     capture = load_capture(capture_root)
     skeleton = required_skeleton(capture)
-    frames = tracked_frames(meshes, capture.frames)
-    existing = existing_outputs(out)
-    if existing and not force:
-        raise CaptureError(
-            f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
-        )
+    used = capture.without(cameras.exclude)
     fps = settings.frame_rate(capture.fps)
-    fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps)
-    with locked(out):
+    with locked(out):  # nothing may change the meshes between their digest and their use
+        frames = tracked_frames(meshes, capture.frames)
+        existing = existing_outputs(out)
+        if existing and not force:
+            raise CaptureError(
+                f"{out}: already holds {', '.join(existing)} (use --force to replace them)"
+            )
+        keypoints = KeypointSource(used, skeleton, frames, settings)
+        fingerprint = track_fingerprint(meshes, skeleton, frames, settings, fps, keypoints.record)
+        write_tables(out, {"cameras": toml.to_dict(cameras)})
         lines = track_step(
-            out, skeleton, meshes, frames, settings, fps, fingerprint, on_frame=on_frame
+            out, skeleton, meshes, frames, settings, fps, fingerprint, keypoints, on_frame
         )
-    return "\n".join(lines)
+    return "\n".join([*held_out_lines(capture, cameras), *lines])
 
 
 def _checked(out: Path, capture_root: Path, tables: dict, force: bool) -> Change:
@@ -194,34 +192,18 @@ def begin(
     one of the configuration's. ``same_capture``: OUT made from a capture at another path is
     another configuration (`mvcap recon` lets a capture move with its OUT)."""
     if _checked(out, capture_root if same_capture else None, tables, force).recon:
+        recon_starts(out)
         clear_meshes(out)
         (out / FRAMES_RECORD).unlink(missing_ok=True)
     write_tables(out, tables)
     update_state(out, capture=str(capture_root))
 
 
-def _capture_with_masks(capture_root: Path) -> Capture:
-    capture = load_capture(capture_root)
-    if not capture.has_masks:
-        raise CaptureError(f"{capture_root}: no masks/: run `mvcap ingest {capture_root}` first")
-    return capture
-
-
-def _skeleton(capture: Capture, path: Path) -> Skeleton:
-    if path == capture.root / "skeleton.json" and capture.skeleton is not None:
-        return capture.skeleton
-    if not path.is_file():
-        raise CaptureError(
-            f"{path}: file not found (the tracker needs the skeleton at the first frame)"
-        )
-    return read_skeleton(path)
-
-
 def _reconstruct(
     out: Path, plan: Plan, options: ReconOptions, how: Execution, log: RunLog
 ) -> list[str]:
     """The recon step of a run, with a progress bar; returns its summary lines."""
-    start, notes = time.perf_counter(), []
+    start, removed, notes = time.perf_counter(), [], []
     with tqdm(
         total=len(plan.frames), desc="recon", unit="frame", disable=how.quiet, file=sys.stderr
     ) as bar:
@@ -231,7 +213,15 @@ def _reconstruct(
             log.frame("recon", outcome.frame, describe(outcome))
 
         outcomes = reconstruct_step(
-            plan.capture.root, out, plan.frames, options, how, False, on_outcome, notes.append
+            plan.capture.root,
+            out,
+            plan.frames,
+            options,
+            how,
+            on_outcome=on_outcome,
+            on_removed=lambda names: removed.extend(names),
+            exclude=held_out(plan.capture, plan.used),
+            on_workers=notes.append,
         )
     line = summary_line(outcomes, time.perf_counter() - start)
     notes = [f"workers      {note}" for note in notes]
@@ -247,6 +237,7 @@ def _reconstruct(
         line,
         *(f"skipped      {o.frame}: {o.reason}" for o in skipped),
         *(f"cameras      {o.frame}: {o.reason}" for o in partial),
+        *([f"outputs      {removal_note(removed)}"] if removed else []),
     ]
 
 
@@ -257,7 +248,10 @@ def _track(
     its summary lines."""
     folder = out / MESHES
     fps = settings.frame_rate(plan.capture.fps)
-    fingerprint = track_fingerprint(folder, plan.skeleton, plan.frames, settings, fps)
+    keypoints = KeypointSource(plan.used, plan.skeleton, plan.frames, settings)
+    fingerprint = track_fingerprint(
+        folder, plan.skeleton, plan.frames, settings, fps, keypoints.record
+    )
     if is_current(out, plan.frames, fingerprint):
         line = f"track        kept {out / 'track.json'} (its inputs are unchanged)"
         log.line(line)
@@ -280,6 +274,7 @@ def _track(
             settings,
             fps,
             fingerprint,
+            keypoints,
             on_frame=on_frame,
             on_fit=lambda result: iterations_bar.update(result.iterations),
         )

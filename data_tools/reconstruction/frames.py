@@ -16,13 +16,14 @@ from pathlib import Path
 
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
+from data_tools.files.digest import calibration_digest
 from data_tools.parallel.memory import worker_bytes
 from data_tools.parallel.runner import run_frames
 from data_tools.reconstruction.files import frame_complete, write_frame
 from data_tools.reconstruction.frame import reconstruct_frame
 from data_tools.reconstruction.memory import RECON_BYTES_PER_PIXEL
 from data_tools.reconstruction.options import ReconOptions
-from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
+from data_tools.reconstruction.provenance import frame_inputs
 from recon.errors import ReconError
 
 
@@ -48,6 +49,7 @@ def reconstruct_frames(
     scheduler: str | None = None,
     force: bool = False,
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
+    exclude: tuple[str, ...] = (),
     on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
     """Reconstruct ``frames`` into ``out/meshes``.
@@ -56,6 +58,7 @@ def reconstruct_frames(
         workers, scheduler: where the frames run (:func:`data_tools.parallel.runner.run_frames`).
         force: redo frames that are already complete.
         on_outcome: called as each frame finishes (for progress reporting).
+        exclude: cameras left out (held out of the whole run, :meth:`Capture.without`).
         on_workers: given the note saying why fewer local workers start than asked for.
 
     Returns:
@@ -63,7 +66,7 @@ def reconstruct_frames(
     """
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
     frames = list(frames)
-    capture = _capture(capture_root, _signature(capture_root))
+    capture = _capture(capture_root, _signature(capture_root)).without(exclude)
     kept = [
         f for f in frames if not force and frame_complete(out, f, frame_inputs(capture, f, options))
     ]
@@ -72,7 +75,7 @@ def reconstruct_frames(
     outcomes = [FrameOutcome(f, "kept") for f in kept]
     for outcome in outcomes:
         on_outcome(outcome)
-    args = (capture_root, out, options)
+    args = (capture_root, out, options, tuple(exclude))
     pixels = sum(cam.width * cam.height for cam in capture.cameras)
     need = worker_bytes(pixels, RECON_BYTES_PER_PIXEL)
     running = run_frames(_frame_task, todo, args, workers, scheduler, "recon", need, on_workers)
@@ -83,10 +86,12 @@ def reconstruct_frames(
     return sorted(outcomes, key=lambda o: order[o.frame])
 
 
-def _frame_task(frame: str, capture_root: Path, out: Path, options: ReconOptions) -> FrameOutcome:
+def _frame_task(
+    frame: str, capture_root: Path, out: Path, options: ReconOptions, exclude: tuple[str, ...]
+) -> FrameOutcome:
     """One frame, on whatever worker runs it; bad input skips the frame instead of failing."""
     try:
-        capture = _capture(capture_root, _signature(capture_root))
+        capture = _capture(capture_root, _signature(capture_root)).without(exclude)
         inputs = frame_inputs(capture, frame, options)
         result = reconstruct_frame(capture, frame, options)
         calibration = calibration_digest(capture.cameras)

@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
+from checks.files import opened
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
 from data_tools.evaluation.evaluate import DISTANCES
 from data_tools.files import toml
+from data_tools.files.digest import calibration_digest
 from data_tools.files.jsonio import read_json
 from data_tools.files.schema import EvalFile, validated
 from data_tools.files.track import (
@@ -24,7 +26,7 @@ from data_tools.files.track import (
 from data_tools.pipeline.config import RunConfig
 from data_tools.pipeline.record import CONFIG, STATE, read_state
 from data_tools.reconstruction.files import MESHES, frame_record, mesh_frames, read_frame_records
-from data_tools.reconstruction.provenance import calibration_digest, frame_inputs
+from data_tools.reconstruction.provenance import frame_inputs
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply
 
@@ -103,7 +105,7 @@ def load_run(out: Path, capture: Path | None) -> Run:
             f"`mvcap eval {out} --gt CAPTURE/ground_truth`"
         )
     capture = capture or (Path(result["capture"]) if result and result.get("capture") else None)
-    capture = capture or _recorded_capture(out, missing)
+    capture = capture or recorded_capture(out, missing)
     if capture is None:
         missing.append("no capture (give --capture): no images, cameras or re-projection")
     frames = mesh_frames(out / MESHES) if (out / MESHES).is_dir() else []
@@ -137,14 +139,15 @@ def load_run(out: Path, capture: Path | None) -> Run:
     )
 
 
-def _recorded_capture(out: Path, missing: list[str]) -> Path | None:
-    """The capture OUT/run.json records, where it still exists (else why not, in
-    ``missing``)."""
+def recorded_capture(out: Path, missing: list[str] | None = None) -> Path | None:
+    """The capture OUT/run.json records the meshes were made from, where it still exists
+    (else why not, in ``missing`` when given)."""
     capture = read_state(out).get("capture")
     if not isinstance(capture, str):
         return None
     if not Path(capture).is_dir():
-        missing.append(f"the capture {out / STATE} names, {capture}, is not there any more")
+        if missing is not None:
+            missing.append(f"the capture {out / STATE} names, {capture}, is not there any more")
         return None
     return Path(capture)
 
@@ -191,7 +194,9 @@ def read_eval(path: Path) -> dict:
 def read_distances(path: Path, frame: str) -> np.ndarray | None:
     """One frame's array of OUT/eval_distances.npz; ``None`` where the file has none."""
     try:
-        with np.load(path, allow_pickle=False) as data:
+        with opened(path, "arrays", CaptureError) as fh, np.load(fh, allow_pickle=False) as data:
             return data[frame] if frame in data.files else None
+    except CaptureError:
+        raise
     except (OSError, ValueError) as exc:
         raise CaptureError(f"{path}: not a distances file of `mvcap eval` ({exc})") from None

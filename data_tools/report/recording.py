@@ -13,19 +13,22 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from data_tools.capture.selection import select
-from data_tools.capture.timing import DEFAULT_FPS
+from data_tools.capture.timing import DEFAULT_FPS, FRAME_RATES
 from data_tools.errors import CaptureError
 from data_tools.evaluation.measures import views_of
 from data_tools.files.atomic import temporary_path
 from data_tools.files.jsonio import read_json
 from data_tools.files.track import Track, read_track
-from data_tools.report.inputs import Run, load_run
+from data_tools.pipeline.derived import made_from_meshes
+from data_tools.pipeline.outdir import check_recording_path, locked
+from data_tools.report.inputs import Run, load_run, recorded_capture
 from data_tools.report.zncc_meshes import zncc_colours
 
 TRACK_COLOURS = {"track": (230, 90, 30), "truth": (40, 170, 60), "icp": (60, 110, 230)}
@@ -36,9 +39,19 @@ JPEG_QUALITY = 85
 def write_recording(
     out: Path, path: Path, capture: Path | None = None, frames: str | None = None
 ) -> str:
-    """Write the recording of run ``out`` to ``path`` (atomically); returns what to print."""
+    """Write the recording of run ``out`` to ``path`` (atomically, under OUT's lock);
+    returns what to print."""
     rr = _rerun()
     out = Path(out)
+    capture = capture or recorded_capture(out)
+    check_recording_path(Path(path), out, capture)
+    with locked(out):
+        said = _written(rr, out, Path(path), capture, frames)
+        made_from_meshes(out)
+    return said
+
+
+def _written(rr, out: Path, path: Path, capture: Path | None, frames: str | None) -> str:
     run = load_run(out, capture)
     _add_method_tracks(run)
     shown = select(_frames_of(run), frames, "--frames")
@@ -66,17 +79,23 @@ def write_recording(
             f"recording    {path} ({size:.1f} MiB, {len(shown)} frames: "
             f"{'mesh, ' if run.frames else ''}{', '.join(run.tracks) or 'no'} skeletons, "
             f"{len(run.capture.cameras) if run.capture else 0} cameras)",
-            f"open it with rerun {path}",
+            f"open it with {' '.join(viewer())} {path}",
         ]
     )
 
 
+def viewer() -> list[str]:
+    """The command that starts the Rerun viewer: ``rerun`` on PATH, else the one installed
+    beside this Python (a virtual environment's bin/), else this Python's ``-m rerun``."""
+    if shutil.which("rerun"):
+        return ["rerun"]
+    beside = shutil.which("rerun", path=str(Path(sys.executable).parent))
+    return [beside] if beside else [sys.executable, "-m", "rerun"]
+
+
 def open_viewer(path: Path) -> None:
     """Start the Rerun viewer on ``path`` (needs a display)."""
-    viewer = shutil.which("rerun")
-    if viewer is None:
-        raise CaptureError("the rerun viewer is not on PATH (pip install 'mvcap[view]')")
-    subprocess.Popen([viewer, str(path)])
+    subprocess.Popen([*viewer(), str(path)])
 
 
 def _rerun():
@@ -108,8 +127,9 @@ def _fps(run: Run) -> float:
     """Frame numbers per second: track.json's (the rate its motion files use), else the
     capture's, else the default."""
     path = run.out / "track.json"
-    fps = read_json(path).get("fps") if path.is_file() else None
-    if isinstance(fps, (int, float)) and not isinstance(fps, bool) and fps > 0:
+    data = read_json(path) if path.is_file() else None
+    fps = data.get("fps") if isinstance(data, dict) else None
+    if FRAME_RATES.holds(fps):
         return float(fps)
     return run.capture.fps if run.capture else DEFAULT_FPS
 

@@ -1,5 +1,5 @@
-"""What `mvcap skeleton` prints: the skeleton written, how it was found, and what the user
-should check (views left out or running off their image, a hull too loose to check on)."""
+"""What `mvcap skeleton` prints: one line saying what the fit did, and what the user should
+check (views left out or running off their image, a hull too loose to check on)."""
 
 from __future__ import annotations
 
@@ -9,15 +9,24 @@ from data_tools.skeleton.arm_check import LOOSE_HULL
 
 
 def skeleton_line(capture: Path, record: dict) -> str:
-    """One line (``; ``-separated notes after it) for the skeleton ``record`` of ``capture``."""
-    moved = max(record["moved_from_start_m"].values())
-    fits = "fits to the silhouettes and the hull" if record["refined"] else "fit to the silhouettes"
+    """The line for the skeleton.json written into ``capture`` with its fit ``record``
+    (``; ``-separated notes after it)."""
     line = (
         f"skeleton {capture / 'skeleton.json'}: frame {record['frame']}, {record['method']} on "
-        f"{len(record['cameras'])} cameras{_found(record)}, joints moved up to "
-        f"{100 * moved:.1f} cm by the {fits}; picture {capture / 'skeleton.png'}"
+        f"{len(record['cameras'])} cameras{_found(record)}, {_moved(record)}; picture "
+        f"{capture / 'skeleton.png'}"
     )
     return "; ".join([line, *_left_out(record), *_off_image(record)])
+
+
+def _moved(record: dict) -> str:
+    """How the method's joints were changed: by the fits, or by bone lengths over frames."""
+    moved = 100 * max(record["moved_from_start_m"].values())
+    if "lengths" in record:
+        frames = max(v["frames"] for v in record["lengths"].values())
+        return f"bone lengths from the keypoints of {frames} frames (joints moved {moved:.1f} cm)"
+    fits = "fits to the silhouettes and the hull" if record["refined"] else "fit to the silhouettes"
+    return f"joints moved up to {moved:.1f} cm by the {fits}"
 
 
 def _found(record: dict) -> str:
@@ -42,11 +51,12 @@ def _found(record: dict) -> str:
 
 def _loose(record: dict) -> str:
     """What a hull too loose to check the fit on means, and what to do."""
-    unchecked = (
-        "the arms were not checked on the hull and are the detector's"
-        if record["method"] == "keypoints"
-        else "the fit was not refined on the hull"
-    )
+    if "lengths" in record:
+        unchecked = "the detector's joints kept"
+    elif record["method"] == "keypoints":
+        unchecked = "the arms were not checked on the hull and are the detector's"
+    else:
+        unchecked = "the fit was not refined on the hull"
     return (
         f"{unchecked}: the hull is {record['hull_to_body']:.1f} times the body's volume, too "
         "loose to tell a limb from the room around it (few cameras, or masks wider than the "

@@ -18,6 +18,12 @@ MIDDLEBURY = Path(__file__).resolve().parents[3] / "shared" / "data" / "middlebu
 LOOP = "symbolic links in a loop"
 
 
+@pytest.fixture
+def run_root(tracked_run) -> Path:
+    """The folder of conftest's tracked run: its cap/ and out/."""
+    return tracked_run[0].parent
+
+
 def _loop(folder: Path, name: str = "loopA") -> Path:
     """``folder/name`` -> ``folder/name.b`` -> ``folder/name``."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -57,38 +63,39 @@ COMMANDS = {
 
 
 @pytest.mark.parametrize("argv", COMMANDS.values(), ids=COMMANDS.keys())
-def test_a_looping_output_is_refused_before_any_work(small_run, tmp_path, capfd, argv):
+def test_a_looping_output_is_refused_before_any_work(run_root, tmp_path, capfd, argv):
     loop = _loop(tmp_path / "here")
-    before = _snapshot(small_run)
-    paths = dict(cap=small_run / "cap", out=small_run / "out", middlebury=MIDDLEBURY, loop=loop)
+    before = _snapshot(run_root)
+    paths = dict(cap=run_root / "cap", out=run_root / "out", middlebury=MIDDLEBURY, loop=loop)
     words = argv.format(**paths).split()
     _refused(words, capfd, Path(next(w for w in words if w.startswith(str(loop)))))
     assert sorted(p.name for p in loop.parent.iterdir()) == ["loopA", "loopA.b"]
-    assert _snapshot(small_run) == before
+    assert _snapshot(run_root) == before
 
 
 @pytest.mark.parametrize("command", ["recon", "run"])
-def test_a_looping_link_inside_out_is_refused_before_any_work(small_run, tmp_path, capfd, command):
+def test_a_looping_link_inside_out_is_refused_before_any_work(run_root, tmp_path, capfd, command):
     out = tmp_path / "out"
-    shutil.copytree(small_run / "out", out, symlinks=True)
+    shutil.copytree(run_root / "out", out, symlinks=True)
     shutil.rmtree(out / "meshes")
     loop = _loop(out, "meshes")
     before = _snapshot(out)
-    _refused([command, str(small_run / "cap"), str(out), "--no-refine", "--quiet"], capfd, loop)
+    argv = [command, str(run_root / "cap"), str(out), "--voxel", "0.05", "--workers", "1"]
+    _refused([*argv, "--quiet"], capfd, loop)
     assert _snapshot(out) == before
 
 
 @pytest.mark.parametrize("name", ["masks", "skeleton.json", "images/cam01"])
-def test_a_looping_link_inside_the_capture_is_named(small_run, tmp_path, capfd, name):
+def test_a_looping_link_inside_the_capture_is_named(run_root, tmp_path, capfd, name):
     cap = tmp_path / "cap"
     cap.mkdir()
-    for entry in (small_run / "cap").iterdir():
+    for entry in (run_root / "cap").iterdir():
         (cap / entry.name).symlink_to(entry)
     folder, _, leaf = name.rpartition("/")
     if folder:
         (cap / folder).unlink()
         (cap / folder).mkdir()
-        for entry in (small_run / "cap" / folder).iterdir():
+        for entry in (run_root / "cap" / folder).iterdir():
             (cap / folder / entry.name).symlink_to(entry)
     (cap / name).unlink()
     loop = _loop(cap / folder, leaf)
@@ -97,11 +104,11 @@ def test_a_looping_link_inside_the_capture_is_named(small_run, tmp_path, capfd, 
     assert len(err) == 1 and f"{loop.parent}/{leaf}" in err[0] and LOOP in err[0], err
 
 
-def test_a_looping_camera_folder_stops_ingest_before_it_writes(small_run, tmp_path, capfd):
+def test_a_looping_camera_folder_stops_ingest_before_it_writes(run_root, tmp_path, capfd):
     """From videos/: ingest writes images/<camera>/ without loading the capture first."""
     cap = tmp_path / "cap"
-    shutil.copytree(small_run / "cap" / "calibration", cap / "calibration")
-    for camera in sorted(p.name for p in (small_run / "cap" / "images").iterdir()):
+    shutil.copytree(run_root / "cap" / "calibration", cap / "calibration")
+    for camera in sorted(p.name for p in (run_root / "cap" / "images").iterdir()):
         _video(cap / "videos" / f"{camera}.avi", (96, 72))
     (cap / "images").mkdir()
     loop = _loop(cap / "images", "cam01")

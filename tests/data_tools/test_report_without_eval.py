@@ -13,9 +13,9 @@ from data_tools.files.jsonio import read_json, write_json
 from data_tools.report.style import METHOD_LABELS
 
 
-def _copy(small_run: Path, tmp_path: Path) -> Path:
+def _copy(tracked_run: tuple[Path, Path], tmp_path: Path) -> Path:
     out = tmp_path / "out"
-    shutil.copytree(small_run / "out", out)
+    shutil.copytree(tracked_run[1], out)
     return out
 
 
@@ -24,14 +24,14 @@ def _page(out: Path) -> str:
     return (out / "report" / "index.html").read_text(encoding="utf-8")
 
 
-def test_the_method_comes_from_track_json(small_run, tmp_path):
-    page = _page(_copy(small_run, tmp_path))
+def test_the_method_comes_from_track_json(tracked_run, tmp_path):
+    page = _page(_copy(tracked_run, tmp_path))
     assert f"Track: track.json: {METHOD_LABELS['full']}, 2 frames" in page
     assert "unknown method" not in page
 
 
-def test_the_capture_comes_from_run_json(small_run, tmp_path):
-    out = _copy(small_run, tmp_path)
+def test_the_capture_comes_from_run_json(tracked_run, tmp_path):
+    out = _copy(tracked_run, tmp_path)
     page = _page(out)
     assert "no capture" not in page
     assert {"camera_layout.png", "overlay_000000.png"} <= {
@@ -39,8 +39,8 @@ def test_the_capture_comes_from_run_json(small_run, tmp_path):
     }
 
 
-def test_a_recorded_capture_that_is_gone_is_said(small_run, tmp_path):
-    out = _copy(small_run, tmp_path)
+def test_a_recorded_capture_that_is_gone_is_said(tracked_run, tmp_path):
+    out = _copy(tracked_run, tmp_path)
     gone = tmp_path / "gone"
     write_json(out / "run.json", read_json(out / "run.json") | {"capture": str(gone)})
     page = _page(out)

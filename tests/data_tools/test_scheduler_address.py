@@ -43,8 +43,8 @@ def http_server():
 
 
 @pytest.fixture
-def capture(small_run) -> Path:
-    return small_run / "cap"
+def capture(tracked_run) -> Path:
+    return tracked_run[0]
 
 
 @pytest.mark.parametrize(

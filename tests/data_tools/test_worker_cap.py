@@ -28,8 +28,8 @@ def clusters(monkeypatch) -> list[int]:
 
 
 @pytest.fixture
-def capture(small_run) -> Path:
-    return small_run / "cap"
+def capture(tracked_run) -> Path:
+    return tracked_run[0]
 
 
 def test_workers_are_capped_at_the_frames_to_do(capture, tmp_path, capsys, clusters):
