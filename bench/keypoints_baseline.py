@@ -62,7 +62,7 @@ def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(prog="python -m bench keypoints_baseline")
     parser.add_argument("--capture", type=Path, required=True)
     parser.add_argument("--held-out", required=True, help="camera(s) held out: cam03[,cam04]")
-    parser.add_argument("--frames", help="Python slice over the capture's frames")
+    parser.add_argument("--frames", help="the capture's frames by number, A:B[:S]")
     parser.add_argument("--run", action="append", default=[], metavar="NAME=OUT")
     args = parser.parse_args(argv)
     held_out = tuple(args.held_out.split(","))

@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import traceback
+from pathlib import Path
 
 from data_tools.errors import CaptureError
 from recon.errors import ReconError
@@ -81,6 +82,18 @@ def command_in(argv: list[str]) -> str | None:
     return words[0] if words and words[0] in COMMANDS else None
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Python is when it arrives so that the command ends as Ctrl-C
+    ends it: cleaned up, in one line."""
+
+
+def _terminate(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second one ends the process at once
+    raise Terminated
+
+
+TERMINATED = 128 + signal.SIGTERM
+
 # A reader that stops early (`mvcap info CAP | head -1`) ends the command as it would any
 # Unix tool, quietly, with the status of a process that SIGPIPE ends.
 BROKEN_PIPE = 128 + signal.SIGPIPE
@@ -94,7 +107,9 @@ def main(argv: list[str] | None = None) -> int:
     if completing:
         _complete(parser)
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
+        _refuse_loops(args)
         return args.run(args)
     except BrokenPipeError:
         _detach_stdout()
@@ -104,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"mvcap {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+    except Terminated:
+        print(f"mvcap {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return TERMINATED
     except KeyboardInterrupt:
         print(f"mvcap {args.command}: interrupted", file=sys.stderr)
         return 130
@@ -115,7 +133,18 @@ def main(argv: list[str] | None = None) -> int:
             "(rerun with --debug for the traceback, and please report it)",
             file=sys.stderr,
         )
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 1
+
+
+def _refuse_loops(args: argparse.Namespace) -> None:
+    """Refuse, before any work, a path argument that runs round symbolic links in a loop."""
+    from data_tools.files.links import refuse_loop
+
+    for value in vars(args).values():
+        if isinstance(value, Path):
+            refuse_loop(value)
 
 
 def _complete(parser: argparse.ArgumentParser) -> None:

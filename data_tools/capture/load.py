@@ -13,6 +13,7 @@ from checks.files import inside
 from data_tools.capture.timing import DEFAULT_FPS, read_fps
 from data_tools.errors import CaptureError
 from data_tools.files.images import read_image
+from data_tools.files.links import refuse_loops_in
 from data_tools.files.skeleton import read_skeleton
 from recon.calibration import read_colmap, read_easymocap
 from recon.calibration.common import image_size
@@ -148,6 +149,7 @@ def load_capture(root: Path, with_skeleton: bool = True, images_only: bool = Fal
     root = Path(root)
     if not root.is_dir():
         raise CaptureError(f"{root}: capture directory not found")
+    refuse_loops_in(root)
     pending = () if images_only else pending_frames(root)
     try:
         image_paths = _frame_files(root / "images", required=True, leave_out=frozenset(pending))
@@ -225,6 +227,7 @@ def _frame_files(
         raise CaptureError(
             f"{folder}: folder not found (expected {folder.name}/<camera>/<frame>.png)"
         )
+    refuse_loops_in(folder)
     table = {}
     for cam_dir in sorted(p for p in folder.iterdir() if p.is_dir()):
         files = {}

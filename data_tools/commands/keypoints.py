@@ -5,6 +5,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from data_tools.capture.selection import FRAMES_HELP
+
 HELP = "detect 2D pose keypoints in every image (CAPTURE/keypoints/, for the tracker)"
 
 
@@ -19,7 +21,7 @@ def add_parser(subparsers) -> None:
         "markers to these keypoints as well as to the meshes.",
     )
     p.add_argument("capture", type=Path, help="capture directory (with images/)")
-    p.add_argument("--frames", help="Python slice over the capture's frames, e.g. 0:10 or ::2")
+    p.add_argument("--frames", help=FRAMES_HELP)
     p.add_argument("--force", action="store_true", help="detect again where entries hold")
     p.add_argument("--quiet", action="store_true", help="print only the summary")
     p.set_defaults(run=run)

@@ -15,6 +15,7 @@ from data_tools.files import toml
 from data_tools.files.atomic import remove_temporaries
 from data_tools.files.digest import calibration_digest, file_digest
 from data_tools.files.images import write_image
+from data_tools.files.links import refuse_loops_in
 from data_tools.files.lock import held
 from data_tools.ingest.consistency import consistent_masks
 from data_tools.ingest.masks import MaskOptions, foreground_mask
@@ -88,6 +89,8 @@ def ingest(root: Path, options: IngestOptions = IngestOptions(), log=print) -> l
     root = Path(root)
     if not (root / "videos").is_dir() and not (root / "images").is_dir():
         raise CaptureError(f"{root}: nothing to ingest: no videos/ and no images/")
+    for folder in (root, root / "images", root / "masks"):
+        refuse_loops_in(folder)
     with held(root, f"{root}: another `mvcap ingest` is writing here; wait for it"):
         for name in ("images", "masks"):
             for folder in sorted((root / name).glob("*/")) if (root / name).is_dir() else []:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from data_tools.errors import CaptureError
 from data_tools.files.atomic import remove_temporaries, write_bytes
+from data_tools.files.links import refuse_loops_in
 from data_tools.files.lock import held
 from data_tools.pipeline.derived import settle
 from data_tools.pipeline.record import LOCK
@@ -101,12 +102,14 @@ def locked(out: Path) -> Iterator[None]:
     there. Once it is held, the temporaries that killed runs left in OUT and OUT/meshes are
     removed, and so are the outputs made from meshes a killed recon step replaced
     (:func:`.derived.settle`). An OUT this creates is removed again when the step fails
-    before writing anything into it."""
+    before writing anything into it. A symbolic link in OUT that loops (OUT/meshes, OUT/logs)
+    is refused before any work."""
     out = Path(out)
     created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     with held(out / LOCK, f"{out}: another mvcap command is writing here; wait for it"):
         try:
+            refuse_loops_in(out)
             remove_temporaries(out)
             remove_temporaries(out / MESHES)
             settle(out)

@@ -27,11 +27,13 @@ def reconstruct_step(
     on_outcome: Callable[[FrameOutcome], None] = lambda outcome: None,
     on_removed: Callable[[list[str]], None] = lambda names: None,
     exclude: tuple[str, ...] = (),
+    on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
     """Reconstruct ``frames`` not complete in OUT yet (all of them with ``redo``), without the
     cameras ``exclude``, and record each frame's outcome; OUT must be locked and its record
     checked by the caller. What was made from meshes the step changed is removed
-    (:mod:`.derived`), and ``on_removed`` told its names."""
+    (:mod:`.derived`), and ``on_removed`` told its names; ``on_workers`` is told why fewer
+    local workers start than asked for."""
     recon_starts(out)
     outcomes = reconstruct_frames(
         capture_root,
@@ -43,6 +45,7 @@ def reconstruct_step(
         force=redo,
         on_outcome=on_outcome,
         exclude=exclude,
+        on_workers=on_workers,
     )
     write_frames_record(out, outcomes)
     removed = settle(out, recon_done=True)

@@ -96,12 +96,13 @@ def reconstruct_capture(
     on_outcome: Callable[[FrameOutcome, list[str]], None] = lambda outcome, frames: None,
     on_removed: Callable[[list[str]], None] = lambda names: None,
     cameras: CameraSelection | None = None,
+    on_workers: Callable[[str], None] = lambda note: None,
 ) -> list[FrameOutcome]:
     """`mvcap recon`: the recon step alone, without the ``cameras`` held out. ``how.force``
     redoes the frames that are complete and accepts other options than OUT's, after which OUT
     keeps only this step's frames. ``on_outcome`` is called with each frame's outcome and the
     frames selected, ``on_removed`` with what was made from the meshes the step changed, now
-    removed."""
+    removed, ``on_workers`` with why fewer local workers start than asked for."""
     check_apart(capture_root, out)
     cameras = cameras or CameraSelection()
     capture_root, out = Path(capture_root).resolve(), Path(out).resolve()
@@ -131,6 +132,7 @@ def reconstruct_capture(
             seen,
             on_removed,
             cameras.exclude,
+            on_workers=on_workers,
         )
         if all(o.status == "skipped" for o in outcomes):
             first, more = outcomes[0], len(outcomes) - 1
@@ -203,7 +205,7 @@ def _reconstruct(
     out: Path, plan: Plan, options: ReconOptions, how: Execution, log: RunLog
 ) -> list[str]:
     """The recon step of a run, with a progress bar; returns its summary lines."""
-    start, removed = time.perf_counter(), []
+    start, removed, notes = time.perf_counter(), [], []
     with tqdm(
         total=len(plan.frames), desc="recon", unit="frame", disable=how.quiet, file=sys.stderr
     ) as bar:
@@ -221,15 +223,19 @@ def _reconstruct(
             on_outcome=on_outcome,
             on_removed=lambda names: removed.extend(names),
             exclude=held_out(plan.capture, plan.used),
+            on_workers=notes.append,
         )
     line = summary_line(outcomes, time.perf_counter() - start)
-    log.line(line)
+    notes = [f"workers      {note}" for note in notes]
+    for logged in (*notes, line):
+        log.line(logged)
     first = outcomes[0]
     if first.status == "skipped":
         raise CaptureError(f"frame {first.frame}, which tracking starts from: {first.reason}")
     skipped = [o for o in outcomes if o.status == "skipped"]
     partial = [o for o in outcomes if o.status == "done" and o.reason]
     return [
+        *notes,
         line,
         *(f"skipped      {o.frame}: {o.reason}" for o in skipped),
         *(f"cameras      {o.frame}: {o.reason}" for o in partial),

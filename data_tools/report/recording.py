@@ -28,8 +28,7 @@ from data_tools.files.jsonio import read_json
 from data_tools.files.track import Track, read_track
 from data_tools.pipeline.derived import made_from_meshes
 from data_tools.pipeline.outdir import check_recording_path, locked
-from data_tools.pipeline.record import read_state
-from data_tools.report.inputs import Run, load_run
+from data_tools.report.inputs import Run, load_run, recorded_capture
 from data_tools.report.zncc_meshes import zncc_colours
 
 TRACK_COLOURS = {"track": (230, 90, 30), "truth": (40, 170, 60), "icp": (60, 110, 230)}
@@ -44,7 +43,7 @@ def write_recording(
     returns what to print."""
     rr = _rerun()
     out = Path(out)
-    capture = capture or _capture_of(out)
+    capture = capture or recorded_capture(out)
     check_recording_path(Path(path), out, capture)
     with locked(out):
         said = _written(rr, out, Path(path), capture, frames)
@@ -107,12 +106,6 @@ def _rerun():
             "mvcap view needs rerun-sdk: pip install 'mvcap[view]' (or pip install rerun-sdk)"
         ) from None
     return rerun
-
-
-def _capture_of(out: Path) -> Path | None:
-    """The capture OUT/run.json names, where it still exists."""
-    capture = read_state(out).get("capture")
-    return Path(capture) if isinstance(capture, str) and Path(capture).is_dir() else None
 
 
 def _add_method_tracks(run: Run) -> None:

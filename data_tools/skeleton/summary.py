@@ -1,4 +1,5 @@
-"""What `mvcap skeleton` prints: one line saying what the fit did."""
+"""What `mvcap skeleton` prints: one line saying what the fit did, and what the user should
+check (views left out or running off their image, a hull too loose to check on)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,14 @@ from data_tools.skeleton.arm_check import LOOSE_HULL
 
 
 def skeleton_line(capture: Path, record: dict) -> str:
-    """The line for the skeleton.json written into ``capture`` with its fit ``record``."""
-    return (
+    """The line for the skeleton.json written into ``capture`` with its fit ``record``
+    (``; ``-separated notes after it)."""
+    line = (
         f"skeleton {capture / 'skeleton.json'}: frame {record['frame']}, {record['method']} on "
         f"{len(record['cameras'])} cameras{_found(record)}, {_moved(record)}; picture "
         f"{capture / 'skeleton.png'}"
     )
+    return "; ".join([line, *_left_out(record), *_off_image(record)])
 
 
 def _moved(record: dict) -> str:
@@ -41,12 +44,42 @@ def _found(record: dict) -> str:
         )
     if record["arms_started_again"]:
         return f"{said}, arms started again on the hull ({', '.join(record['arms_started_again'])})"
-    if record["hull_to_body"] >= LOOSE_HULL and "lengths" in record:
-        return (
-            f"{said}, the detector's joints kept (the hull is {record['hull_to_body']:.1f} times "
-            "the body: too few cameras to fit it to)"
-        )
     if record["hull_to_body"] >= LOOSE_HULL:
-        checked = "arms not checked" if record["method"] == "keypoints" else "not refined"
-        return f"{said}, {checked} (the hull is {record['hull_to_body']:.1f} times the body)"
+        return f"{said}, {_loose(record)}"
     return said
+
+
+def _loose(record: dict) -> str:
+    """What a hull too loose to check the fit on means, and what to do."""
+    if "lengths" in record:
+        unchecked = "the detector's joints kept"
+    elif record["method"] == "keypoints":
+        unchecked = "the arms were not checked on the hull and are the detector's"
+    else:
+        unchecked = "the fit was not refined on the hull"
+    return (
+        f"{unchecked}: the hull is {record['hull_to_body']:.1f} times the body's volume, too "
+        "loose to tell a limb from the room around it (few cameras, or masks wider than the "
+        "body); check the limbs in skeleton.png, and score the track in a camera left out "
+        "(--exclude, then `mvcap eval OUT --keypoints`)"
+    )
+
+
+def _left_out(record: dict) -> list[str]:
+    return [f"left out: {why}" for why in record.get("left_out", [])]
+
+
+def _off_image(record: dict) -> list[str]:
+    """The views where the subject runs off the image, and what that does to the fit."""
+    off = record.get("off_image", {})
+    if not off:
+        return []
+    views = ", ".join(f"{camera} ({'/'.join(sides)})" for camera, sides in off.items())
+    said = f"the subject runs off the image in {views}: those outlines were left out of the fit"
+    if len(off) == len(record["cameras"]):
+        said += (
+            ", and as it does in every view, the body beyond is in no view nor in the hull: "
+            "the fit may be far off there (check skeleton.png; a frame or cameras that see "
+            "the whole subject fit it)"
+        )
+    return [said]

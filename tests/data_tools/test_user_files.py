@@ -161,7 +161,7 @@ def test_a_template_that_is_a_device_is_refused_at_once(tmp_path):
 
 # Reads that do not go through checks.files, and why they need not.
 RAW_READS_ALLOWED = {
-    "data_tools/reconstruction/memory.py": "the cgroup's own files under /sys/fs/cgroup",
+    "data_tools/parallel/memory.py": "the cgroup's own files under /sys/fs/cgroup",
     "data_tools/pipeline/outdir.py": "OUT's own records, saved to restore them (is_file first)",
     "data_tools/ingest/avi_index.py": "a video that video_info has checked (checks.files)",
     "recon/calibration/common.py": "Pillow opens an image regular_file has checked",
