@@ -933,7 +933,7 @@ CASES = [
         "eval-keypoints-nothing-held-out",
         "eval {out} --keypoints --capture {cap}",
         _track_file(lambda t: None),
-        "{cap}/skeleton_fit.json: no camera was left out of the skeleton fit",
+        "{out}: no camera was held out (mvcap run --exclude CAM, or mvcap skeleton --exclude CAM",
     ),
     _case(
         "eval-keypoints-unknown-camera",

@@ -31,17 +31,17 @@ class ConvergenceCriteria:
         step: stop once no joint moves farther than this in an outer iteration, in units of
             the mesh resolution (the model's median edge).
         lm_iterations: accepted Levenberg-Marquardt steps per correspondence refresh.
-        stall: stop once this many refreshes in a row leave the lowest energy so far lower by
-            less than ``relative_energy``, keeping the pose of the lowest: the correspondences
-            then cycle between sets (an ICP limit cycle; on the Pose2Sim demo's four-camera
-            meshes 9 of 50 frames alternated between two energies 0.04 % apart until the cap).
+    The loop also stops where a refresh comes back to the pose of two refreshes before (no
+    joint farther than ``step`` from it), keeping the lower of the two: the correspondences
+    then cycle between two sets (an ICP limit cycle; on the Pose2Sim demo's four-camera
+    meshes 9 of 50 frames alternated between two energies 0.04 % apart until the cap).
     """
 
     max_iteration: int = 30
     relative_energy: float = 1e-6
     step: float = 0.1
     lm_iterations: int = 2
-    stall: int = 3
+    stall: int = 5
 
     def __post_init__(self):
         check(
@@ -51,7 +51,6 @@ class ConvergenceCriteria:
             relative_energy=between(0, 1),
             step=between(0, 100),
             lm_iterations=counts(1, 1000),
-            stall=counts(1, 10_000),
         )
 
     @classmethod
@@ -124,22 +123,22 @@ def fit(
     timings = timings or Timings()
     energy = _refresh(terms, pose)
     damping, lm_steps = lm.initial_damping, 0
-    lowest, stalled = (energy, pose), 0
+    cycle = None  # the pose and energy two refreshes back
     for iteration in range(1, criteria.max_iteration + 1):
         new_pose, damping, steps = _lm_inner(terms, space, pose, damping, criteria, lm, timings)
         lm_steps += steps
         moved = displacement(pose, new_pose)
-        pose = new_pose
+        before, pose = (pose, energy), new_pose
         new_energy = _refresh(terms, pose)
         settled = abs(energy - new_energy) <= criteria.relative_energy * energy
         energy = new_energy
         if steps == 0 or settled or moved <= criteria.step:
             return FitResult(pose, energy, iteration, lm_steps, True)
-        stalled = 0 if energy < lowest[0] * (1 - criteria.relative_energy) else stalled + 1
-        if stalled == 0:
-            lowest = (energy, pose)
-        elif stalled >= criteria.stall:
-            return FitResult(lowest[1], _refresh(terms, lowest[1]), iteration, lm_steps, True)
+        if cycle is not None and displacement(cycle[0], pose) <= criteria.step:
+            if cycle[1] < energy:
+                pose, energy = cycle[0], _refresh(terms, cycle[0])
+            return FitResult(pose, energy, iteration, lm_steps, True)
+        cycle = before
     return FitResult(pose, energy, criteria.max_iteration, lm_steps, False)
 
 

@@ -67,6 +67,12 @@ class _FileHandler(logging.FileHandler):
             raise OSError(error.errno, error.strerror or str(error), self.baseFilename) from None
         super().handleError(record)
 
+    def close(self):
+        try:
+            super().close()
+        except OSError as error:  # the lines a full disk kept back, flushed at the close
+            raise OSError(error.errno, error.strerror or str(error), self.baseFilename) from None
+
 
 def _new_path(folder: Path) -> Path:
     """``run-YYYYmmdd-HHMMSS.log``, with ``-2``, ``-3``... for runs started in the same second."""

@@ -200,8 +200,8 @@ def arm_held_forward(truth: Skeleton) -> Skeleton:
 def test_an_arm_the_detector_got_wrong_is_found_again_on_the_hull(seen):
     """The true skeleton with its left arm held straight out in front (a wrong elbow and hand,
     as two views that agree on a wrong wrist give): the arm starts find the arm held out to the
-    side again;
-    the right arm, already right, is kept as it was."""
+    side again; the right arm, already right, stays where it was (an arm start may find it
+    again a millimetre or two off, where the fit it started from stopped at an ICP cycle)."""
     truth, cameras, masks = seen
     _, radii = human_template()
     hull = visual_hull(cameras, masks, HullOptions()).mesh
@@ -210,9 +210,12 @@ def test_an_arm_the_detector_got_wrong_is_found_again_on_the_hull(seen):
     wrong = wrong_arm.positions
     refit, taken = refit_arms(wrong_arm, radii, hull, np.array([0.0, 0.0, 1.0]), rays)
     left = [truth.names.index(j) for j in ("l_elbow", "l_hand")]
-    others = np.setdiff1d(np.arange(16), left)
-    assert {t.split()[0] for t in taken} == {"l"}, taken
+    right = [truth.names.index(j) for j in ("r_elbow", "r_hand")]
+    others = np.setdiff1d(np.arange(16), left + right)
+    assert "l" in {t.split()[0] for t in taken}, taken
     assert np.array_equal(refit.positions[others], wrong[others])
+    # the right arm found again where it was, if at all (measured 0.13, 0.23 cm)
+    assert np.linalg.norm(refit.positions[right] - wrong[right], axis=1).max() < 0.005
     fitted, _ = fit_body_to_rims(refit, radii, *rays, EDGE)  # as `mvcap skeleton` goes on
     error = np.linalg.norm(fitted.positions - truth.positions, axis=1)
     assert error[left].max() < 0.012, error[left].round(4)  # measured 0.55 cm, 0.20 cm

@@ -137,7 +137,7 @@ def test_keypoints_hold_a_limb_the_surface_lost(apart):
     """paper-cg's arm C turned by 0.45 rad while its surface is gone from the observation but
     for its root (as a four-camera hull loses a forearm): the surface alone leaves its tip
     more than 5 cm behind, the keypoints of four views (2 px noise) bring it within half a
-    centimetre. Measured: moved 44.6 cm; surface alone 8.3 cm off, keypoints 0.33."""
+    centimetre. Measured: moved 44.6 cm; surface alone 12.9 cm off, keypoints 0.33."""
     space = apart.space
     delta = np.zeros(space.n_params)
     column = 3 + 3 * int(np.flatnonzero(space.active == 2)[0])
