@@ -136,8 +136,8 @@ def test_an_outlier_detection_barely_counts(apart):
 def test_keypoints_hold_a_limb_the_surface_lost(apart):
     """paper-cg's arm C turned by 0.45 rad while its surface is gone from the observation but
     for its root (as a four-camera hull loses a forearm): the surface alone leaves its tip
-    more than 5 cm behind, the keypoints of four views (2 px noise) bring it within half a
-    centimetre. Measured: moved 44.6 cm; surface alone 12.9 cm off, keypoints 0.33."""
+    more than a quarter of the move behind, the keypoints of four views (2 px noise) bring it
+    within half a centimetre. Measured: moved 44.6 cm; surface alone 12.9 cm off, keypoints 0.33."""
     space = apart.space
     delta = np.zeros(space.n_params)
     column = 3 + 3 * int(np.flatnonzero(space.active == 2)[0])
@@ -160,7 +160,7 @@ def test_keypoints_hold_a_limb_the_surface_lost(apart):
         tip[name] = float(np.linalg.norm(result.joints[3] - moved[3]))
     move = float(np.linalg.norm(space.joints(truth)[3] - space.skeleton.positions[3]))
     assert move > 0.2
-    assert tip["surface"] > 0.05, (move, tip)
+    assert tip["surface"] > 0.25 * move, (move, tip)
     assert tip["keypoints"] < 0.005, (move, tip)
 
 
