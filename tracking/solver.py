@@ -41,7 +41,6 @@ class ConvergenceCriteria:
     relative_energy: float = 1e-6
     step: float = 0.1
     lm_iterations: int = 2
-    stall: int = 5
 
     def __post_init__(self):
         check(
