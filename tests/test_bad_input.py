@@ -922,12 +922,6 @@ CASES = [
         _nothing,
         "{cap}/calibration/cameras.txt",
     ),
-    _case(
-        "skeleton-keypoints-template-not-human",
-        "skeleton {cap} --template {cap}/skeleton.json --force",
-        _nothing,
-        "--template {cap}/skeleton.json: the keypoints method needs mvcap's 16 human joints",
-    ),
     _case("skeleton-up-unknown", "skeleton {cap} --up +w --force", _nothing, "up '+w'"),
     _case(
         "eval-keypoints-nothing-held-out",

@@ -22,6 +22,10 @@ INSTALL = "pip install 'mvcap[pose]' && pip install --no-deps mediapipe==0.10.14
 N_LANDMARKS = 33
 
 
+class DetectorMissing(CaptureError):
+    """The pose detector is not installed (the message says what to install)."""
+
+
 def require_mediapipe():
     """The ``mediapipe.solutions`` module, or a one-line error saying what to install."""
     os.environ.setdefault("GLOG_minloglevel", "2")  # MediaPipe's C++ start-up messages
@@ -30,7 +34,7 @@ def require_mediapipe():
     try:
         from mediapipe.python import solutions
     except ImportError as exc:
-        raise CaptureError(f"MediaPipe is not installed ({exc.name}): {INSTALL}") from None
+        raise DetectorMissing(f"MediaPipe is not installed ({exc.name}): {INSTALL}") from None
     return solutions
 
 

@@ -76,6 +76,11 @@ def lengths_over_frames(
     return skeleton.with_lengths(median), record
 
 
+class KeypointsUnusable(CaptureError):
+    """The detections cannot place a skeleton (a person found in fewer than two views, a
+    joint no two views agree on); `mvcap skeleton` then fits by the hull method."""
+
+
 def keypoint_skeleton(
     cameras: list[Camera],
     detections: Detections,
@@ -92,18 +97,18 @@ def keypoint_skeleton(
     template = template or human_template()[0]
     found = (detections.confidence >= options.min_confidence).sum(axis=1)
     if (found > 0).sum() < 2:
-        raise CaptureError(
-            f"the pose detector found a person in {(found > 0).sum()} of {len(cameras)} views; "
-            "the keypoints method needs two (try --method hull)"
+        raise KeypointsUnusable(
+            f"the pose detector found a person in {(found > 0).sum()} of {len(cameras)} views, "
+            "and the keypoints method needs two"
         )
     result = triangulate(cameras, detections.uv, detections.confidence, options, MIRROR, masks)
     joints = joints_from_landmarks(result.points, joint_weights(template))
     joints = _leaves_filled(joints, template.positions)
     lost = [NAMES[j] for j in np.flatnonzero(~np.isfinite(joints).all(axis=1))]
     if lost:
-        raise CaptureError(
-            f"no two views agree on the {', '.join(lost)}: the keypoints method cannot place "
-            "them (try --method hull)"
+        raise KeypointsUnusable(
+            f"no two views agree on the {', '.join(lost)}, which the keypoints method cannot "
+            "place then"
         )
     return Skeleton(NAMES, _parents(), joints), result
 

@@ -141,7 +141,10 @@ def facing_front(template: Skeleton) -> Skeleton:
 
 def facing_turn(skeleton: Skeleton) -> np.ndarray:
     """``(3, 3)``: the rotation about +Z that puts a human skeleton's left hip on +X of its
-    right one."""
+    right one; none for a skeleton without the two hips (a template of another body keeps
+    its own facing)."""
+    if not {"l_hip", "r_hip"} <= set(skeleton.names):
+        return np.eye(3)
     across = (
         skeleton.positions[skeleton.index("l_hip")] - skeleton.positions[skeleton.index("r_hip")]
     )

@@ -16,7 +16,13 @@ def skeleton_line(capture: Path, record: dict) -> str:
         f"{len(record['cameras'])} cameras{_found(record)}, {_moved(record)}; picture "
         f"{capture / 'skeleton.png'}"
     )
-    return "; ".join([line, *_left_out(record), *_off_image(record)])
+    return "; ".join([line, *_instead(record), *_left_out(record), *_off_image(record)])
+
+
+def _instead(record: dict) -> list[str]:
+    """Why the hull method fitted a skeleton the keypoints method was asked for."""
+    why = record.get("keypoints_not_used")
+    return [f"the hull method fitted it, not the keypoints: {why}"] if why else []
 
 
 def _moved(record: dict) -> str:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from data_tools.capture.load import load_capture
+from data_tools.detect.mediapipe_models import DetectorMissing
 from data_tools.errors import CaptureError
 from data_tools.files.digest import value_digest
 from data_tools.files.images import write_image
@@ -18,12 +19,12 @@ from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs
-from data_tools.skeleton.keypoints import lengths_over_frames
+from data_tools.skeleton.keypoints import KeypointsUnusable, lengths_over_frames
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
 from data_tools.skeleton.rims import border_sides, rim_rays
 from recon.mesh import Mesh
-from tracking.body_fit import BodyFitOptions, fit_body_to_rims
+from tracking.body_fit import BodyFitOptions, fit_body_to_rims, rim_cost
 from tracking.human import NAMES, human_template
 from tracking.model import mesh_resolution
 from tracking.skeleton import Skeleton
@@ -35,7 +36,10 @@ METHODS = ("keypoints", "hull")
 class SkeletonOptions:
     """Attributes:
     method: ``keypoints`` (a 2D pose detector, the ``pose`` extra) or ``hull`` (a template
-        fitted to the visual hull by the tracker).
+        fitted to the visual hull by the tracker). Where the keypoints cannot place a
+        skeleton (no detector, a person in fewer than two views, a joint no two views agree
+        on, a template other than mvcap's human) the hull method fits it, and the record
+        says why (``keypoints_not_used``).
     frame: the frame to fit (``None``: the capture's first, where tracking starts).
     template: ``None`` (mvcap's human) or a skeleton.json, standing along its own +Z, with
         rough bone lengths: the hull method fits it; the keypoints method (which needs mvcap's
@@ -78,7 +82,13 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     rays = rim_rays(views.cameras, views.masks, mesh.vertices.mean(axis=0), edge)
     at = capture.frames.index(views.frame)
     window = list(capture.frames[at : at + options.length_frames])
-    fitted = _fitted(views, mesh, edge, rays, replace(options, frame=views.frame), (used, window))
+    options = replace(options, frame=views.frame)
+    try:
+        fitted = _fitted(views, mesh, edge, rays, options, (used, window))
+    except (KeypointsUnusable, DetectorMissing) as why:
+        options = replace(options, method="hull")
+        fitted = _fitted(views, mesh, edge, rays, options, (used, window))
+        fitted[3]["keypoints_not_used"] = str(why)
     if options.method == "keypoints" and fitted[3]["refined"] is not None:
         fitted = _against_the_hull_method(fitted, views, mesh, edge, rays, options)
     start, skeleton, radii, record = fitted
@@ -129,20 +139,31 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
 
 
 # The hull method's skeleton replaces the detector's where its residual on a tight hull is
-# smaller by more than this factor. Measured (12 cameras, either template): at most 3 %
-# smaller on five CMU windows and the humanoid; on 002_06's crouch, where the detector read 5
-# of 12 views and those only turned, 20.3 mm (0.6 cm from the true joints) against 31.3 mm
-# (the detector's, 31 cm).
+# smaller by more than this factor, and its body explains the silhouettes' outlines no worse.
+# Measured (12 cameras, either template): at most 3 % smaller on five CMU windows and the
+# humanoid; on 002_06's crouch, where the detector read 5 of 12 views and those only turned,
+# 20.3 mm (0.6 cm from the true joints) against 31.3 mm (the detector's, 31 cm). The rims, for
+# a hull with phantom parts: on 002_05 seen by six portrait cameras a wrong right arm in a
+# phantom corner gave the hull method 15.8 mm against 18.6 (30 cm and 0.4 cm from the true
+# hand), and rim costs of 0.23 against 0.0056.
 WHOLE_BODY_TIE = 1.1
 
 
 def _against_the_hull_method(fitted: tuple, views, mesh, edge, rays, options: SkeletonOptions):
     """The keypoints method's ``fitted`` (start, skeleton, radii, record), or the hull
-    method's where it explains the tight hull clearly better (:data:`WHOLE_BODY_TIE`)."""
+    method's where it explains the tight hull clearly better (:data:`WHOLE_BODY_TIE`) and
+    the rims (``rays``) no worse."""
     other = _fitted(views, mesh, edge, rays, replace(options, method="hull"), None)
     ours, theirs = (_last_residual(f[3]) for f in (fitted, other))
-    taken = theirs * WHOLE_BODY_TIE < ours
-    compared = {"taken": taken, "rms_m": theirs, "keypoints_rms_m": ours}
+    rims = [rim_cost(f[1], f[2], *rays, edge) for f in (fitted, other)]
+    taken = theirs * WHOLE_BODY_TIE < ours and rims[1] <= rims[0]
+    compared = {
+        "taken": taken,
+        "rms_m": theirs,
+        "keypoints_rms_m": ours,
+        "rim_cost": round(rims[1], 5),
+        "keypoints_rim_cost": round(rims[0], 5),
+    }
     if not taken:
         return *fitted[:3], fitted[3] | {"hull_method": compared}
     return *other[:3], other[3] | {"keypoints": fitted[3], "hull_method": compared}
@@ -191,9 +212,9 @@ def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions,
         from data_tools.skeleton.keypoints import keypoint_skeleton, stored_detections
 
         if not _is_human(template):
-            raise CaptureError(
-                f"--template {options.template}: the keypoints method needs mvcap's 16 human "
-                f"joints ({', '.join(NAMES)}); use --method hull for other skeletons"
+            raise KeypointsUnusable(
+                f"--template {options.template} has other joints than mvcap's 16 human ones "
+                f"({', '.join(NAMES)}), which the keypoints method needs"
             )
         detections = stored_detections(*frames)
         skeleton, result = keypoint_skeleton(

@@ -210,11 +210,10 @@ def test_eval_keypoints_scores_a_track_in_the_held_out_camera(keypoint_capture, 
 @pytest.mark.parametrize(
     "argv",
     [
-        ["skeleton", "{cap}", "--method", "keypoints"],
         ["eval", "{out}", "--keypoints", "cam01", "--capture", "{cap}"],
         ["ingest", "{cap}", "--masks", "segmentation", "--force"],
     ],
-    ids=["skeleton", "eval", "ingest"],
+    ids=["eval", "ingest"],
 )
 def test_without_the_pose_extra_each_command_says_what_to_install(
     argv, capture, tmp_path, monkeypatch, capsys
@@ -232,6 +231,22 @@ def test_without_the_pose_extra_each_command_says_what_to_install(
     assert "MediaPipe is not installed" in line and "make pose" in line
     assert not (capture / "skeleton.json").exists() and not (out / "eval_keypoints.json").exists()
     assert [path.read_bytes() for path in masks] == before
+
+
+def test_without_the_pose_extra_the_keypoints_method_hands_over_to_the_hull_method(
+    capture, monkeypatch
+):
+    """What `mvcap skeleton` falls back on (as a person found in one view does, above): the
+    detector missing where no keypoints are stored."""
+    from data_tools.detect.mediapipe_models import DetectorMissing
+    from data_tools.skeleton.keypoints import stored_detections
+
+    for name in ("mediapipe", "mediapipe.python", "mediapipe.python.solutions"):
+        monkeypatch.setitem(sys.modules, name, None)
+    loaded = load_capture(capture, with_skeleton=False)
+    with pytest.raises(DetectorMissing, match="make pose"):
+        stored_detections(loaded, list(loaded.frames[:1]))
+    assert not (capture / "keypoints").exists()
 
 
 @NO_POSE
@@ -267,10 +282,11 @@ def test_ingest_segmentation_masks_match_background_subtraction_on_the_uu_record
 
 
 @NO_POSE
-def test_a_person_seen_in_one_view_is_one_line_from_the_process(capture):
-    """MediaPipe's own notes to file descriptor 2 (some written by its threads) do not stand
-    around the error: run as a user runs it, in a process of its own. Views left: cam02, and
-    cam04 and cam05 with the person painted out (the room's grey: nobody, any way up)."""
+def test_a_person_seen_in_one_view_falls_back_to_the_hull_method(capture):
+    """The keypoints method never refuses where the hull method works: it fits by the hull
+    and says why, in one line from the process (MediaPipe's own notes to file descriptor 2,
+    some written by its threads, do not stand around it). Views left: cam02, and cam04 and
+    cam05 with the person painted out (the room's grey: nobody, any way up)."""
     for path in [
         *(capture / "images" / "cam04").iterdir(),
         *(capture / "images" / "cam05").iterdir(),
@@ -282,8 +298,28 @@ def test_a_person_seen_in_one_view_is_one_line_from_the_process(capture):
     result = subprocess.run(
         [sys.executable, "-m", "data_tools.cli", *argv], capture_output=True, text=True
     )
-    lines = result.stderr.strip().splitlines()
-    assert result.returncode == 1 and len(lines) == 1, result.stderr
-    assert "the pose detector found a person in 1 of 3 views" in lines[0]
-    assert "(try --method hull)" in lines[0]
-    assert not (capture / "skeleton.json").exists()
+    lines = result.stdout.strip().splitlines()
+    assert result.returncode == 0 and not result.stderr.strip(), result.stderr
+    assert len(lines) == 1 and ", hull on 3 cameras" in lines[0], result.stdout
+    said = "the hull method fitted it, not the keypoints: the pose detector found a person in 1"
+    assert said in lines[0]
+    record = json.loads((capture / "skeleton_fit.json").read_text())
+    assert record["method"] == "hull" and "1 of 3 views" in record["keypoints_not_used"]
+    error, edge = joint_errors(capture, mirror=True)
+    assert error.mean() < 3 * edge, (error.round(3), edge)
+
+
+def test_a_template_of_another_body_is_fitted_by_the_hull_method(tmp_path, capsys):
+    """paper-cg's own skeleton (4 joints, no hips) as the template of the default method: the
+    hull method fits it and the line says why (it stopped at 'no joint named l_hip')."""
+    cap = tmp_path / "cap"
+    synth = ["synth", "paper-cg", str(cap), "--frames", "0:1", "--cameras", "4"]
+    assert main([*synth, "--resolution", "96x72", "--quiet"]) == 0
+    template = tmp_path / "template.json"
+    shutil.move(cap / "skeleton.json", template)
+    capsys.readouterr()
+    assert main(["skeleton", str(cap), "--template", str(template)]) == 0
+    line = capsys.readouterr().out.strip()
+    assert ", hull on 4 cameras" in line
+    assert "the hull method fitted it, not the keypoints: --template" in line
+    assert read_skeleton(cap / "skeleton.json").names == read_skeleton(template).names
