@@ -25,9 +25,10 @@ import numpy as np
 
 from bench.common import RESULTS, save
 from bench.keypoints_baseline import triangulated_track
-from bench.motion_suite import CLIPS, STEP, WINDOWS, table
+from bench.motion_suite import CLIPS, STEP, WINDOWS, kept_rows, table
 from data_tools.capture.load import load_capture
 from data_tools.cli import main as mvcap
+from data_tools.evaluation.keypoints import LIMBS
 from data_tools.evaluation.measures import joint_errors
 from data_tools.files.track import Track, read_track
 from data_tools.pipeline.config import Execution
@@ -77,12 +78,16 @@ def _scored(estimate: Track, truth: Track) -> dict:
     errors = joint_errors(estimate, truth)
     per_frame = 100 * errors.per_frame
     worst = int(np.argmax(errors.errors.max(axis=0)))
+    limbs = [errors.joints.index(n) for n in LIMBS]
+    limb = limbs[int(np.argmax(errors.errors[:, limbs].max(axis=0)))]
     return {
         "mean_cm": float(per_frame.mean()),
         "worst_frame_cm": float(per_frame.max()),
         "worst_frame": estimate.frames[int(np.argmax(per_frame))],
         "worst_joint": errors.joints[worst],
         "worst_joint_cm": float(100 * errors.errors[:, worst].max()),
+        "worst_limb": errors.joints[limb],
+        "worst_limb_cm": float(100 * errors.errors[:, limb].max()),
         "per_joint_mean_cm": dict(zip(errors.joints, (100 * errors.per_joint).round(2).tolist())),
     }
 
@@ -121,6 +126,17 @@ def triangulated(folder: Path) -> dict:
     return scored | {"suspect": 0, "iterations": 0.0, "seconds": 0.0, "total_seconds": 0.0}
 
 
+def _table(rows: list[dict]) -> str:
+    """The motion suite's table and the worst of the 12 limb joints (those a detector marks:
+    the chest, with no keypoint and inside the torso, is often the worst joint)."""
+    lines = table(rows).splitlines()
+    lines[0] += " worst limb joint (cm) |"
+    lines[1] += "---|"
+    for i, r in enumerate(rows):
+        lines[i + 2] += f" {r['worst_limb']} {r['worst_limb_cm']:.1f} |"
+    return "\n".join(lines)
+
+
 def main(argv: list[str]) -> None:
     p = argparse.ArgumentParser(prog="python -m bench few_cameras", description=__doc__)
     p.add_argument("--cameras", type=int, default=4)
@@ -150,8 +166,9 @@ def main(argv: list[str]) -> None:
                 else tracked(folder, METHODS[method])
             )
             rows.append(row | measured)
-            print(table(rows[-1:]).splitlines()[-1], flush=True)
-    print(table(rows))
+            print(_table(rows[-1:]).splitlines()[-1], flush=True)
+    print(_table(rows))
     name = f"few_cameras_{args.cameras}x{args.resolution}"
     setting = {"cameras": args.cameras, "resolution": args.resolution, "frames": args.frames}
+    rows = kept_rows(RESULTS / f"{name}.json", rows) + rows
     print(f"saved {save(name, setting | {'rows': rows})}")

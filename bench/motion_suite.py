@@ -151,7 +151,7 @@ def table(rows: list[dict]) -> str:
     return "\n".join([head, *lines])
 
 
-def _kept_rows(path: Path, rows: list[dict]) -> list[dict]:
+def kept_rows(path: Path, rows: list[dict]) -> list[dict]:
     """The rows of an earlier run in ``path`` that this run did not measure again (another clip
     or method), so that runs over some clips add to the results instead of replacing them."""
     if not path.is_file():
@@ -181,6 +181,6 @@ def main(argv: list[str]) -> None:
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     print(table(rows))
     name = f"motion_suite_{args.mode}_{args.start}"
-    rows = _kept_rows(RESULTS / f"{name}.json", rows) + rows
+    rows = kept_rows(RESULTS / f"{name}.json", rows) + rows
     path = save(name, {"mode": args.mode, "settings": MODES[args.mode], "rows": rows})
     print(f"saved {path}")
