@@ -16,6 +16,7 @@ from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import read_skeleton, skeleton_to_dict, write_skeleton
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
+from data_tools.skeleton.compare import preferred
 from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs
@@ -24,7 +25,7 @@ from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
 from data_tools.skeleton.rims import border_sides, rim_rays
 from recon.mesh import Mesh
-from tracking.body_fit import BodyFitOptions, fit_body_to_rims, rim_cost
+from tracking.body_fit import BodyFitOptions, fit_body_to_rims
 from tracking.human import NAMES, human_template
 from tracking.model import mesh_resolution
 from tracking.skeleton import Skeleton
@@ -90,7 +91,8 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         fitted = _fitted(views, mesh, edge, rays, options, (used, window))
         fitted[3]["keypoints_not_used"] = str(why)
     if options.method == "keypoints" and fitted[3]["refined"] is not None:
-        fitted = _against_the_hull_method(fitted, views, mesh, edge, rays, options)
+        other = _fitted(views, mesh, edge, rays, replace(options, method="hull"), None)
+        fitted = preferred(fitted, other, rays, edge)
     start, skeleton, radii, record = fitted
     record |= {
         "method": options.method,
@@ -136,43 +138,6 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
         skeleton, radii, body, mesh, edge, views, rays, options
     )
     return start, skeleton, radii, record | checked
-
-
-# The hull method's skeleton replaces the detector's where its residual on a tight hull is
-# smaller by more than this factor, and its body explains the silhouettes' outlines no worse.
-# Measured (12 cameras, either template): at most 3 % smaller on five CMU windows and the
-# humanoid; on 002_06's crouch, where the detector read 5 of 12 views and those only turned,
-# 20.3 mm (0.6 cm from the true joints) against 31.3 mm (the detector's, 31 cm). The rims, for
-# a hull with phantom parts: on 002_05 seen by six portrait cameras a wrong right arm in a
-# phantom corner gave the hull method 15.8 mm against 18.6 (30 cm and 0.4 cm from the true
-# hand), and rim costs of 0.23 against 0.0056.
-WHOLE_BODY_TIE = 1.1
-
-
-def _against_the_hull_method(fitted: tuple, views, mesh, edge, rays, options: SkeletonOptions):
-    """The keypoints method's ``fitted`` (start, skeleton, radii, record), or the hull
-    method's where it explains the tight hull clearly better (:data:`WHOLE_BODY_TIE`) and
-    the rims (``rays``) no worse."""
-    other = _fitted(views, mesh, edge, rays, replace(options, method="hull"), None)
-    ours, theirs = (_last_residual(f[3]) for f in (fitted, other))
-    rims = [rim_cost(f[1], f[2], *rays, edge) for f in (fitted, other)]
-    taken = theirs * WHOLE_BODY_TIE < ours and rims[1] <= rims[0]
-    compared = {
-        "taken": taken,
-        "rms_m": theirs,
-        "keypoints_rms_m": ours,
-        "rim_cost": round(rims[1], 5),
-        "keypoints_rim_cost": round(rims[0], 5),
-    }
-    if not taken:
-        return *fitted[:3], fitted[3] | {"hull_method": compared}
-    return *other[:3], other[3] | {"keypoints": fitted[3], "hull_method": compared}
-
-
-def _last_residual(record: dict) -> float:
-    """The hull residual (metres) of a fit's last round on the hull; a fit not refined there
-    (its hull loose) explains it no better than any."""
-    return record["refined"]["rms_m"][-1] if record["refined"] else float("inf")
 
 
 def _checked_on_hull(skeleton, radii, body_radii, mesh, edge, views, rays, options):
