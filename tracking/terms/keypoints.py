@@ -19,7 +19,8 @@ cameras (a share ``c`` of it: the rest is a visual hull's silhouette-only facets
 the body without locating it); a detection is one measurement with the keypoint noise
 ``sigma_k`` (pixels). So with ``W_d`` the data term's sum of weights and ``B`` its bones,
 ``lambda = weight W_d sigma_d^2 / (B c sigma_k^2)``: where the surface is noisy or unseen (few
-cameras) the keypoints count for more, where it is exact they barely move the fit.
+cameras) the keypoints count for more, where it is exact for less (not little enough with
+twelve cameras: docs/tracking.md, "Few cameras").
 
 Jacobian: the marker moves with its bone's twist, ``dm = [I, -[m]_x] P_b delta``; the camera
 point ``y = R_v m + t_v`` projects with ``d pi = [[1/z, 0, -x/z^2], [0, 1/z, -y/z^2]] dy``.
