@@ -7,7 +7,6 @@ from pathlib import Path
 
 from checks.numbers import between, within
 from data_tools.errors import CaptureError
-from data_tools.files.digest import value_digest
 from data_tools.files.jsonio import read_json, write_json
 from tracking.errors import SkeletonError
 from tracking.skeleton import Skeleton
@@ -68,12 +67,6 @@ def skeleton_to_dict(skeleton: Skeleton) -> dict:
         for name, p, pos in zip(skeleton.names, skeleton.parents, skeleton.positions)
     ]
     return {"units": "m", "joints": joints}
-
-
-def skeleton_digest(skeleton: Skeleton) -> str:
-    """The digest of ``skeleton`` as skeleton.json holds it (what skeleton_fit.json records
-    of the skeleton it wrote, and a run compares)."""
-    return value_digest(skeleton_to_dict(skeleton))
 
 
 def write_skeleton(path: Path, skeleton: Skeleton) -> None:
