@@ -92,6 +92,19 @@ def _terminate(signum, frame) -> None:
     raise Terminated
 
 
+def _terminated(exc: BaseException) -> bool:
+    """Whether ``exc`` is, or was raised while handling, SIGTERM's :class:`Terminated`: a
+    native module whose initialisation it interrupts re-raises it as ``ImportError:
+    initialization failed``."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, Terminated):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 TERMINATED = 128 + signal.SIGTERM
 
 # A reader that stops early (`mvcap info CAP | head -1`) ends the command as it would any
@@ -126,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mvcap {args.command}: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:  # a bug: say so in one line, the traceback only on request
+        if _terminated(exc):
+            print(f"mvcap {args.command}: terminated (SIGTERM)", file=sys.stderr)
+            return TERMINATED
         if args.debug:
             traceback.print_exc()
         print(

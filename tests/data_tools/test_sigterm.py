@@ -128,3 +128,21 @@ def test_sigterm_ends_skeleton_like_ctrl_c(base, tmp_path):
     argv = ["skeleton", str(cap), "--method", "hull", "--force"]
     _like_ctrl_c(_terminated(argv, lambda: True), "skeleton")
     assert (cap / "skeleton.json").read_bytes() == before and _hidden(cap) == []
+
+
+def test_sigterm_during_a_native_import_ends_like_ctrl_c(base, monkeypatch, capsys):
+    """A SIGTERM that lands while a pybind11 module (Open3D, pycolmap) initialises comes out
+    of the import as ``ImportError: initialization failed`` raised from it (seen with a timer
+    on ``import open3d``); the command still ends as terminated, not as an internal error."""
+    import data_tools.cli as cli
+
+    def importing(args):
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(10)
+        except cli.Terminated as exc:
+            raise ImportError("initialization failed") from exc
+
+    monkeypatch.setattr(cli, "_refuse_loops", importing)
+    assert main(["info", str(base / "cap")]) == 143
+    assert capsys.readouterr().err.splitlines() == ["mvcap info: terminated (SIGTERM)"]
