@@ -9,11 +9,10 @@ from pathlib import Path
 from data_tools.capture.load import Capture, load_capture
 from data_tools.capture.selection import select
 from data_tools.errors import CaptureError
-from data_tools.files.digest import value_digest
 from data_tools.files.jsonio import read_json
-from data_tools.files.skeleton import read_skeleton, skeleton_to_dict
+from data_tools.files.skeleton import read_skeleton
 from data_tools.pipeline.config import RunConfig
-from data_tools.skeleton.inputs import FIT_RECORD
+from data_tools.skeleton.inputs import FIT_RECORD, skeleton_digest
 from tracking.skeleton import Skeleton
 
 
@@ -59,7 +58,7 @@ def keypoint_joints(capture: Capture, skeleton: Skeleton) -> bool:
         return False
     if not isinstance(record, dict) or record.get("joints") != "keypoints":
         return False
-    return record.get("skeleton") == value_digest(skeleton_to_dict(skeleton))
+    return record.get("skeleton") == skeleton_digest(skeleton)
 
 
 def capture_with_masks(capture_root: Path) -> Capture:

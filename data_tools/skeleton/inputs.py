@@ -8,11 +8,19 @@ from pathlib import Path
 
 from data_tools.capture.load import Capture, load_capture
 from data_tools.errors import CaptureError
-from data_tools.files.digest import calibration_digest, file_digest
+from data_tools.files.digest import calibration_digest, file_digest, value_digest
 from data_tools.files.jsonio import read_json
+from data_tools.files.skeleton import skeleton_to_dict
+from tracking.skeleton import Skeleton
 
 FIT_RECORD = "skeleton_fit.json"
 _COMPARED = ("calibration", "files")
+
+
+def skeleton_digest(skeleton: Skeleton) -> str:
+    """The digest of ``skeleton`` that skeleton_fit.json records (``"skeleton"``), by which a
+    run knows the skeleton.json it reads is the one that fit wrote."""
+    return value_digest(skeleton_to_dict(skeleton))
 
 
 def fit_inputs(capture: Capture, frame: str, template: Path | None) -> dict:

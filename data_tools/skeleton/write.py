@@ -11,15 +11,14 @@ import numpy as np
 from data_tools.capture.load import load_capture
 from data_tools.detect.mediapipe_models import DetectorMissing
 from data_tools.errors import CaptureError
-from data_tools.files.digest import value_digest
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
-from data_tools.files.skeleton import read_skeleton, skeleton_to_dict, write_skeleton
+from data_tools.files.skeleton import read_skeleton, write_skeleton
 from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
 from data_tools.skeleton.compare import preferred
 from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
-from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs
+from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs, skeleton_digest
 from data_tools.skeleton.keypoints import KeypointsUnusable, lengths_over_frames
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
@@ -76,7 +75,8 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     if target.exists() and not force:
         raise CaptureError(f"{target}: exists (--force replaces it{changed_since(root)})")
     capture = load_capture(root, with_skeleton=False)
-    views = fit_views(frame_views(capture, options.frame), options.exclude)
+    everything = frame_views(capture, options.frame)
+    views = fit_views(everything, options.exclude)
     used = capture.without(options.exclude)
     mesh = frame_hull(views)
     edge = mesh_resolution(mesh.vertices, mesh.faces)
@@ -105,9 +105,8 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
         "radii_m": [round(float(r), 4) for r in radii],
         "moved_from_start_m": _moves(start, skeleton),
         "inputs": fit_inputs(capture, views.frame, options.template),
-        "skeleton": value_digest(skeleton_to_dict(skeleton)),
+        "skeleton": skeleton_digest(skeleton),
     }
-    everything = frame_views(capture, views.frame)
     picture = overlay_mosaic(skeleton, everything.cameras, everything.images)
     write_skeleton(target, skeleton)
     write_image(root / "skeleton.png", picture)
