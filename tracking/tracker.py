@@ -309,7 +309,7 @@ class Tracker:
     ) -> tuple[list[Term], FitResult]:
         """The model's own frame: the rest pose, evaluated."""
         pose = self.space.rest()
-        terms = self._terms(observation, observed, keypoints, 1, timings)
+        terms = self._terms(observation, observed, keypoints, 1, timings, pose)
         energy = sum(_refreshed(term, pose) for term in terms)
         return terms, FitResult(pose, energy, 0, 0, True)
 
@@ -324,7 +324,7 @@ class Tracker:
         """Each level in turn from ``pose``; the last (stride 1) gives the energy."""
         iterations = lm_steps = 0
         for stride in self.options.strides:
-            terms = self._terms(observation, observed, keypoints, stride, timings)
+            terms = self._terms(observation, observed, keypoints, stride, timings, pose)
             result = fit(
                 terms,
                 self.space,
@@ -346,9 +346,10 @@ class Tracker:
         keypoints: KeypointFrame | None,
         stride: int,
         timings: Timings,
+        start: Pose,
     ) -> list[Term]:
-        """The terms to minimise for one frame at one level: the data term (Eq. 4) first,
-        then the keypoint term where there are keypoints."""
+        """The terms to minimise for one frame at one level from ``start``: the data term
+        (Eq. 4) first, then the keypoint term where there are keypoints."""
         data = DataTerm(
             self.model,
             self.space,
@@ -364,10 +365,11 @@ class Tracker:
             return [data]
         balance = Balance(
             lambda: float(data.pairs.weight.sum()),
-            self._noise(),
+            self._surface_noise(data, start),
             self.model.n_parts,
             self._keypoint_noise(),
             _seen_share(observation),
+            1 if self.options.metric == "point-to-plane" else 3,
         )
         term = KeypointTerm(
             self.space, self.markers, self.views, keypoints, balance, self.options.keypoints
@@ -403,6 +405,16 @@ class Tracker:
         earlier = [r.rms for r in self.results[1:] if r.status == "ok"]
         floor = self.options.suspect.floor_edges * self.model.edge
         return max(float(np.median(earlier)) if earlier else 0.0, floor)
+
+    def _surface_noise(self, data: DataTerm, start: Pose) -> float:
+        """The surface's noise the keypoints are weighed against: :meth:`_noise`, or before any
+        frame is ``ok`` the frame's own RMS residual at ``start`` (which the motion since the
+        model's frame inflates; the floor alone had the first frame of a four-camera window
+        weigh its keypoints tens of times less than the rest and lose an elbow)."""
+        if any(r.status == "ok" for r in self.results[1:]):
+            return self._noise()
+        data.refresh(start)
+        return max(data.rms(start), self._noise())
 
     def _keypoint_noise(self) -> float:
         """The keypoints' noise, pixels: the median residual of the ``ok`` frames so far (the

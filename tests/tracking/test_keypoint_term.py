@@ -9,6 +9,7 @@ import pytest
 from tracking.errors import TrackingError
 from tracking.keypoints import KeypointFrame, KeypointViews, carrying_bones, place_markers
 from tracking.observation import Observation
+from tracking.terms.data import DataTerm
 from tracking.terms.keypoints import Balance, KeypointOptions, KeypointTerm
 from tracking.tracker import Tracker, TrackOptions
 
@@ -90,7 +91,7 @@ def test_analytic_jacobian_matches_finite_differences(apart):
     numeric = np.stack([(r(eps * e) - r(-eps * e)) / (2 * eps) for e in np.eye(space.n_params)], 1)
     used = np.isfinite(r(np.zeros(space.n_params)))
     J = numeric[used]
-    w = np.repeat(term.scale * term.weights.reshape(-1), 2)[used]
+    w = np.repeat((term.scale * term.weights).reshape(-1), 2)[used]
     residual = r(np.zeros(space.n_params))[used]
     system = term.linearize(pose)
     scale = np.abs(system.H).max()
@@ -101,24 +102,46 @@ def test_analytic_jacobian_matches_finite_differences(apart):
     assert system.energy == pytest.approx(w @ residual**2, rel=1e-9)
 
 
+def _scale(rig, views, frame, data_noise=0.01, noise_px=4.0, weight=1.0, pair_rows=1):
+    """The keypoint term's ``(K,)`` balance against a data term of sum of weights 2 over 3
+    bones, refreshed at the rest pose."""
+    balance = Balance(lambda: 2.0, data_noise, 3, noise_px, pair_rows=pair_rows)
+    options = KeypointOptions(weight=weight)
+    term = KeypointTerm(rig.space, markers_on_joints(rig), views, frame, balance, options)
+    term.refresh(rig.space.rest())
+    return term.scale
+
+
 def test_the_balance_follows_the_noise(apart):
-    """lambda = weight W_d sigma_d^2 / (B sigma_k^2): twice the keypoint noise, a quarter of
-    the weight; twice the surface's noise, four times."""
+    """lambda = weight W_d sigma_d^2 k / (2 B sigma_k^2 V): twice the keypoint noise, a
+    quarter of the weight; twice the surface's noise, four times; point-to-point pairs (k = 3
+    rows each) three times."""
     views = ring_views(3)
     frame = detections(views, apart.space.skeleton.positions)
 
-    def scale(data_noise, noise_px, weight=1.0):
-        balance = Balance(lambda: 2.0, data_noise, 3, noise_px)
-        options = KeypointOptions(weight=weight)
-        term = KeypointTerm(apart.space, markers_on_joints(apart), views, frame, balance, options)
-        term.refresh(apart.space.rest())
-        return term.scale
+    def scale(*args, **kwargs):
+        every = _scale(apart, views, frame, *args, **kwargs)
+        assert np.ptp(every) == 0  # every marker seen by the three views
+        return every[0]
 
-    assert scale(0.01, 4.0) == pytest.approx(2.0 * 0.01**2 / (3 * 16))
-    assert scale(0.01, 8.0) == pytest.approx(scale(0.01, 4.0) / 4)
-    assert scale(0.02, 4.0) == pytest.approx(scale(0.01, 4.0) * 4)
-    assert scale(0.01, 4.0, weight=0.5) == pytest.approx(scale(0.01, 4.0) / 2)
-    assert scale(0.01, 0.01) == scale(0.01, 1.0)  # the noise floor
+    assert scale() == pytest.approx(2.0 * 0.01**2 / (2 * 3 * 4.0**2 * 3))
+    assert scale(noise_px=8.0) == pytest.approx(scale() / 4)
+    assert scale(data_noise=0.02) == pytest.approx(scale() * 4)
+    assert scale(weight=0.5) == pytest.approx(scale() / 2)
+    assert scale(pair_rows=3) == pytest.approx(scale() * 3)
+    assert scale(noise_px=0.01) == scale(noise_px=1.0)  # the noise floor
+
+
+def test_a_markers_views_together_are_one_measurement(apart):
+    """A marker detected in 1 view of 3 has each detection weigh three times one detected in
+    all three (more views do not make a detector's landmark more exact than the surface)."""
+    views = ring_views(3)
+    frame = detections(views, apart.space.skeleton.positions)
+    confidence = frame.confidence.copy()
+    confidence[1:, 2] = 0.0
+    scale = _scale(apart, views, KeypointFrame(frame.xy, confidence))
+    others = np.delete(scale, 2)
+    assert np.ptp(others) == 0 and scale[2] == pytest.approx(3 * others[0])
 
 
 def test_an_outlier_detection_barely_counts(apart):
@@ -171,3 +194,26 @@ def test_keypoints_are_checked():
         KeypointOptions(robust=float("nan"))
     with pytest.raises(TrackingError, match="positive focal"):
         KeypointViews(np.eye(3)[None], np.zeros((1, 3)), np.zeros((1, 2)))
+
+
+def test_the_first_frame_weighs_its_keypoints_by_its_own_residual(apart):
+    """Before any frame is tracked, the surface's noise is the frame's own RMS residual at the
+    start (here 6 cm of noise along the normals), not the floor of half an edge (with it, the
+    first frame of a four-camera window weighed its keypoints 36 times less than the frames
+    after and lost an elbow by 22 cm); once frames are ``ok``, their median."""
+    space = apart.space
+    mesh = apart.surface(space.rest())
+    along = np.random.default_rng(5).normal(0, 0.06, (mesh.n_vertices, 1)) * mesh.normals
+    noisy = Observation(mesh.vertices + along, mesh.normals, np.full(mesh.n_vertices, 0.9))
+    views = ring_views(4)
+    tracker = Tracker(
+        apart.model, TrackOptions(method="icp"), markers=markers_on_joints(apart), views=views
+    )
+    data = DataTerm(apart.model, space, noisy)
+    floor = 0.5 * apart.model.edge
+    tracker.step(apart.observe(mesh), detections(views, space.skeleton.positions))
+    first = tracker._surface_noise(data, space.rest())
+    assert first == pytest.approx(data.rms(space.rest())) and first > 2 * floor
+    result = tracker.step(noisy, detections(views, space.skeleton.positions))
+    assert result.status == "ok"
+    assert tracker._surface_noise(data, space.rest()) == pytest.approx(max(result.rms, floor))

@@ -16,11 +16,15 @@ with the confidences), as ICP re-finds its nearest neighbours.
 mean of squared distances over the whole surface, which behaves as one measurement per bone
 with the surface's noise ``sigma_d`` (metres), and only as far as the surface was seen by two
 cameras (a share ``c`` of it: the rest is a visual hull's silhouette-only facets, which bound
-the body without locating it); a detection is one measurement with the keypoint noise
-``sigma_k`` (pixels). So with ``W_d`` the data term's sum of weights and ``B`` its bones,
-``lambda = weight W_d sigma_d^2 / (B c sigma_k^2)``: where the surface is noisy or unseen (few
-cameras) the keypoints count for more, where it is exact for less (not little enough with
-twelve cameras: docs/tracking.md, "Few cameras").
+the body without locating it); a marker's detections, all its views together, are one
+measurement with the keypoint noise ``sigma_k`` (pixels in each view): a detector places a
+landmark off the joint by much the same in every view (its own definition of the joint, the
+body's clothes), so more views do not make it more exact than the surface. Matched per axis:
+a pair's residual has ``k`` rows (1 point-to-plane, 3 point-to-point) of the 3 axes, one view's
+detection 2, so with ``W_d`` the data term's sum of weights, ``B`` its bones and ``V_k`` the
+views that detect marker ``k``,
+``lambda_k = weight W_d sigma_d^2 k / (2 B c sigma_k^2 V_k)``: where the surface is noisy or
+unseen (few cameras) the keypoints count for more, where it is exact for less.
 
 Jacobian: the marker moves with its bone's twist, ``dm = [I, -[m]_x] P_b delta``; the camera
 point ``y = R_v m + t_v`` projects with ``d pi = [[1/z, 0, -x/z^2], [0, 1/z, -y/z^2]] dy``.
@@ -81,13 +85,15 @@ class Balance:
     """What the keypoint term is weighed against: ``data_weight()`` the data term's sum of
     pair weights now, ``data_noise`` its noise (metres), ``bones`` its bones, ``noise_px``
     the keypoints' noise (pixels), ``seen`` the share of the observed surface seen by two
-    cameras (taken as at least :data:`MIN_SEEN`)."""
+    cameras (taken as at least :data:`MIN_SEEN`), ``pair_rows`` the rows of a pair's residual
+    (1 point-to-plane, 3 point-to-point)."""
 
     data_weight: Callable[[], float]
     data_noise: float
     bones: int
     noise_px: float
     seen: float = 1.0
+    pair_rows: int = 1
 
 
 class KeypointTerm:
@@ -112,7 +118,7 @@ class KeypointTerm:
         self.mirrored, self._read_once = np.zeros(views.n_views, bool), False
         self.xy, self.confidence = frame.xy, frame.confidence
         self.weights = np.zeros(frame.confidence.shape)
-        self.scale = 0.0
+        self.scale = np.zeros(len(markers.joints))
 
     @property
     def noise(self) -> float:
@@ -132,10 +138,10 @@ class KeypointTerm:
         distance, ok = self._distances(pose, self.xy, self.confidence)
         self.weights = np.where(ok, self.confidence / (1 + (distance / s) ** 2), 0.0)
         b = self.balance
+        surface = b.data_weight() * b.data_noise**2 * b.pair_rows / 3
         measurements = b.bones * max(b.seen, MIN_SEEN)
-        self.scale = (
-            self.options.weight * b.data_weight() * b.data_noise**2 / (measurements * self.noise**2)
-        )
+        detection = 2 / 3 * self.noise**2 * np.maximum(ok.sum(axis=0), 1)
+        self.scale = self.options.weight * surface / (measurements * detection)
 
     def _read(self, mirrored) -> tuple[np.ndarray, np.ndarray]:
         """The detections ``(V, K, 2)`` and confidences ``(V, K)`` with the views ``mirrored``
@@ -159,8 +165,8 @@ class KeypointTerm:
 
     def energy(self, pose: Pose) -> float:
         r, ok = self._residuals(pose)
-        w = np.where(ok, self.weights, 0.0)
-        return float(self.scale * np.einsum("vk,vkd,vkd->", w, np.nan_to_num(r), np.nan_to_num(r)))
+        w = np.where(ok, self.weights * self.scale, 0.0)
+        return float(np.einsum("vk,vkd,vkd->", w, np.nan_to_num(r), np.nan_to_num(r)))
 
     def residuals(self, pose: Pose) -> np.ndarray:
         """``(V, K, 2)`` pixel residuals at ``pose``, NaN where a detection is not used."""
@@ -202,7 +208,7 @@ class KeypointTerm:
         d_m = np.concatenate([np.broadcast_to(np.eye(3), (len(k), 3, 3)), -skew(m[k])], axis=2)
         P = self.space.twist_matrices(pose)[self.markers.bones[k]]
         J = np.einsum("nab,nbc,ncd,nde->nae", d_pi, self.views.R[v], d_m, P)
-        w = self.scale * self.weights[v, k]
+        w = self.scale[k] * self.weights[v, k]
         H = np.einsum("n,nai,naj->ij", w, J, J)
         g = np.einsum("n,nai,na->i", w, J, r[v, k])
         energy = float(w @ np.einsum("na,na->n", r[v, k], r[v, k]))
