@@ -410,7 +410,7 @@ class Tracker:
         """The surface's noise the keypoints are weighed against: :meth:`_noise`, or before any
         frame is ``ok`` the frame's own RMS residual at ``start`` (which the motion since the
         model's frame inflates; the floor alone had the first frame of a four-camera window
-        weigh its keypoints tens of times less than the rest and lose an elbow)."""
+        weigh its keypoints 1700 times less than the rest and lose an elbow)."""
         if any(r.status == "ok" for r in self.results[1:]):
             return self._noise()
         data.refresh(start)

@@ -199,8 +199,9 @@ def test_keypoints_are_checked():
 def test_the_first_frame_weighs_its_keypoints_by_its_own_residual(apart):
     """Before any frame is tracked, the surface's noise is the frame's own RMS residual at the
     start (here 6 cm of noise along the normals), not the floor of half an edge (with it, the
-    first frame of a four-camera window weighed its keypoints 36 times less than the frames
-    after and lost an elbow by 22 cm); once frames are ``ok``, their median."""
+    first frame of a four-camera window, 0.74 cm against its 31 cm residual, weighed its
+    keypoints 1700 times less than the frames after and lost an elbow by 22 cm); once frames
+    are ``ok``, their median."""
     space = apart.space
     mesh = apart.surface(space.rest())
     along = np.random.default_rng(5).normal(0, 0.06, (mesh.n_vertices, 1)) * mesh.normals
