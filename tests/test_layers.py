@@ -83,6 +83,26 @@ def test_libraries_do_not_import_each_other_or_data_tools(package, forbidden):
             assert name.split(".")[0] not in forbidden, f"{path} imports {name}"
 
 
+@pytest.mark.parametrize("package", ["recon", "tracking"])
+def test_a_librarys_subpackages_do_not_import_each_other_both_ways(package):
+    """``tracking.terms`` uses ``tracking.weights`` (rho_c, rho_p), so the weights must not
+    use the terms (they took ``logistic`` from ``terms.base``)."""
+    subpackages = {p.name for p in (ROOT / package).iterdir() if (p / "__init__.py").is_file()}
+
+    def sub(dotted: str) -> str | None:
+        parts = dotted.split(".")
+        return (
+            parts[1] if parts[0] == package and len(parts) > 2 and parts[1] in subpackages else None
+        )
+
+    arrows = set()
+    for path in modules(package):
+        own = sub(".".join(path.relative_to(ROOT).with_suffix("").parts) + ".x")
+        arrows |= {(own, other) for other in map(sub, imported(path)) if own and other}
+    both = {(a, b) for a, b in arrows if a != b and (b, a) in arrows}
+    assert not both, both
+
+
 def test_commands_are_short_and_modules_small():
     for path in modules("data_tools/commands"):
         assert len(path.read_text().splitlines()) < 100, path

@@ -6,6 +6,6 @@ the term with those fixed and ``linearize`` gives its Gauss-Newton normal equati
 sums the terms it is given, so a new term is one new module here.
 """
 
-from tracking.terms.base import NormalEquations, Term, logistic
+from tracking.terms.base import NormalEquations, Term
 
-__all__ = ["NormalEquations", "Term", "logistic"]
+__all__ = ["NormalEquations", "Term"]

@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from scipy.special import expit
 
 from tracking.pose import Pose
 
@@ -39,8 +38,3 @@ class Term(Protocol):
 
     def linearize(self, pose: Pose) -> NormalEquations:
         """Gauss-Newton normal equations at ``pose`` (same fixed correspondences)."""
-
-
-def logistic(x: np.ndarray) -> np.ndarray:
-    """``1 / (1 + exp(-x))``, without overflow."""
-    return expit(x)

@@ -17,13 +17,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import expit  # 1 / (1 + exp(-x)), without overflow
 
 from checks.numbers import between, positive, within
 from tracking.capsules import segment_distances
 from tracking.errors import TrackingError
 from tracking.model import SkinBoneModel
 from tracking.neighbours import KnnIndex, NeighbourIndex
-from tracking.terms.base import logistic
 
 # Defaults in units of the model's mesh resolution (its median edge), see derived().
 TAU_EDGES = 1.0
@@ -73,7 +73,7 @@ class ContactOptions:
 
     def rho(self, d: np.ndarray) -> np.ndarray:
         """Eq. 2 for signed distances ``d`` (metres)."""
-        return logistic(self.alpha * (d - self.tau))
+        return expit(self.alpha * (d - self.tau))
 
 
 class ContactWeights:

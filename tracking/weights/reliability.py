@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.special import expit  # 1 / (1 + exp(-x)), without overflow
 
 from checks.numbers import between, positive, within
 from tracking.errors import TrackingError
-from tracking.terms.base import logistic
 
 
 @dataclass(frozen=True)
@@ -36,4 +36,4 @@ class ReliabilityOptions:
 
     def rho(self, zncc: np.ndarray) -> np.ndarray:
         """Eq. 3: ``(M,)`` rho_p in (0, 1) for ZNCC values ``(M,)`` in [-1, 1]."""
-        return logistic(self.alpha * (np.asarray(zncc, dtype=np.float64) - self.tau))
+        return expit(self.alpha * (np.asarray(zncc, dtype=np.float64) - self.tau))
