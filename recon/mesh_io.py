@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from checks.files import read_bytes
+from checks.temporary import temporary_path
 from recon.camera import MAX_TRANSLATION
 from recon.errors import ReconError
 from recon.mesh import Mesh
@@ -94,7 +95,7 @@ def write_ply(path: Path, mesh: Mesh) -> None:
         "property list uchar int vertex_indices",
         "end_header",
     ]
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp = temporary_path(path)
     try:
         with open(tmp, "wb") as fh:
             fh.write(("\n".join(header) + "\n").encode("ascii"))

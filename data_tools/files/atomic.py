@@ -10,23 +10,15 @@ from __future__ import annotations
 
 import errno
 import os
-import re
 import shutil
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
+from checks.temporary import TEMPORARY, temporary_path
 from data_tools.errors import CaptureError
 from data_tools.files.links import refuse_loop
-
-TEMPORARY = re.compile(r"^\..+\.(?:tmp|partial-|old-)(\d+)$")
-
-
-def temporary_path(path: Path, kind: str = "tmp") -> Path:
-    """The hidden sibling ``.<name>.<kind><pid>`` of ``path`` (``kind``: tmp, partial-, old-)."""
-    path = Path(path)
-    return path.with_name(f".{path.name}.{kind}{os.getpid()}")
 
 
 @contextmanager

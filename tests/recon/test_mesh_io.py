@@ -1,7 +1,10 @@
+import os
+
 import numpy as np
 import open3d as o3d
 import pytest
 
+from checks.temporary import TEMPORARY
 from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.mesh_io import MeshFormatError, read_ply, write_ply
@@ -151,3 +154,19 @@ def test_the_volume_of_a_closed_mesh_wherever_it_is():
     faces = np.array([t for a, b, c, d in quads for t in ((a, b, c), (a, c, d))])
     assert Mesh(corners, faces).volume() == pytest.approx(3.0)
     assert Mesh(corners, faces[:, ::-1]).volume() == pytest.approx(3.0)
+
+
+def test_a_killed_ply_write_leaves_a_temporary_the_cleanup_finds(tmp_path, monkeypatch):
+    """recon cannot import data_tools' atomic writers, so both name their temporaries by
+    checks.temporary; a PLY write killed before its rename leaves one that matches."""
+    import recon.mesh_io
+
+    def killed(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(recon.mesh_io.os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        write_ply(tmp_path / "000000.ply", _sphere())
+    (left,) = tmp_path.iterdir()
+    match = TEMPORARY.match(left.name)
+    assert match and int(match.group(1)) == os.getpid() and left.name.startswith(".000000.ply")
