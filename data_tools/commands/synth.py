@@ -38,6 +38,12 @@ def add_parser(subparsers) -> None:
             scene.add_argument("--start", type=int, default=1, help="first clip frame (1)")
             scene.add_argument("--stop", type=int, help="clip frame to stop before (the end)")
             scene.add_argument("--step", type=int, default=3, help="every Nth clip frame (3)")
+            scene.add_argument(
+                "--proportions",
+                default="",
+                help="a body unlike the clip's: factors on its limbs' lengths and its capsules' "
+                "radii, e.g. arms=1.2,legs=0.85,torso=1,radii=0.9 (default: the clip's)",
+            )
         scene.add_argument("out", type=Path, help="capture directory to create")
     p.set_defaults(run=run)
 
@@ -53,7 +59,10 @@ def run(args) -> int:
     options = dict(seed=args.seed, n_cameras=args.cameras)
     options["resolution"] = parse_resolution(args.resolution)
     if args.scene == "bvh":
+        from data_tools.synth.proportions import Proportions
+
         options |= dict(clip=args.clip, start=args.start, stop=args.stop, step=args.step)
+        options["proportions"] = Proportions.parse(args.proportions)
     how = execution(args, workers=1)
     summary = synthesise(
         args.scene, args.out, options, args.frames, args.force, progress, how.workers, how.scheduler

@@ -10,6 +10,7 @@ body's own kinematics, exact whatever the mapping leaves out.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from data_tools.synth.cameras import ring_cameras
 from data_tools.synth.humanoid import humanoid_skeleton
 from data_tools.synth.measure import part_gap
 from data_tools.synth.mocap import MappedMotion, read_mocap, retarget
+from data_tools.synth.proportions import Proportions, planted
 from data_tools.synth.scene import SynthScene
 from data_tools.synth.texture import body_textures
 from recon.camera import Camera
@@ -41,22 +43,31 @@ def make_bvh_scene(
     seed: int = 0,
     n_cameras: int = 15,
     resolution=(1024, 768),
+    proportions: Proportions | None = None,
 ) -> SynthScene:
     """The scene of clip frames ``start, start + step, ...`` (below ``stop``; None: the end).
 
-    ``seed`` sets the textures and the camera jitter. ``notes`` holds the clip, its rig, the
-    capture's frame rate, the clip frame of each frame (``clip_frame_numbers``) and, per frame
-    id, the non-adjacent bones closer than ``CONTACT_GAP`` (``contacts``; the frames with any:
+    ``seed`` sets the textures and the camera jitter; ``proportions`` the body's limbs and
+    capsules against the clip's (``None``: the clip's own; the root moved up or down at each
+    frame so that the lowest joint keeps the clip's height). ``notes`` holds the clip, its
+    rig, the proportions, the capture's frame rate, the clip frame of each frame
+    (``clip_frame_numbers``) and, per frame id, the non-adjacent bones closer than
+    ``CONTACT_GAP`` (``contacts``; the frames with any:
     ``contact_frames``).
     """
     clip = Path(clip)
     motion = read_mocap(clip)
     frames = clip_frames(motion.n_frames, start, stop, step)
     reference = retarget(motion)
+    proportions = proportions or Proportions()
+    skeleton = proportions.skeleton(reference.skeleton)
     rng = np.random.default_rng(seed)
-    radii = body_radii(reference.skeleton)
-    body = CapsuleBody(reference.skeleton, radii, body_textures(reference.skeleton, radii, rng))
+    radii = body_radii(reference.skeleton) * proportions.radii
+    body = CapsuleBody(skeleton, radii, body_textures(skeleton, radii, rng))
     poses = [reference.pose(motion, t) for t in frames]
+    if proportions != Proportions():
+        root = [planted(reference.skeleton, skeleton, p.root, p.rotations) for p in poses]
+        poses = [replace(pose, root=r) for pose, r in zip(poses, root)]
     pairs = non_adjacent_pairs(body.skeleton)
     frame_ids = [f"{t:06d}" for t in frames]
     contacts = {frame: touching(body, pose, pairs) for frame, pose in zip(frame_ids, poses)}
@@ -70,6 +81,7 @@ def make_bvh_scene(
         notes={
             "clip": clip.name,
             "rig": motion.rig.name,
+            "proportions": proportions.as_dict(),
             "head": HEAD,
             "fps": capture_fps(motion, step),
             "clip_frame_numbers": frames,  # not "*_frames": those name frames with a property
