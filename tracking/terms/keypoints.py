@@ -1,6 +1,6 @@
 """The keypoint term: the model's markers projected into the cameras, against 2D detections.
 
-    E_k(p) = lambda sum_{v,k} w_vk ||f_v (pi(R_v m_k(p) + t_v) - x_vk)||^2
+    E_k(p) = sum_{v,k} lambda_k w_vk ||f_v (pi(R_v m_k(p) + t_v) - x_vk)||^2
 
 ``m_k(p)`` is marker ``k`` posed (:class:`tracking.keypoints.Markers`), ``pi`` the pinhole
 projection, ``x_vk`` the undistorted detection, ``f_v`` the view's focal lengths (so residuals
@@ -12,7 +12,7 @@ each view the detections are read as labelled or mirrored (left and right exchan
 whichever costs less at the refresh's pose (the Cauchy cost ``s^2 log(1 + (r / s)^2)`` summed
 with the confidences), as ICP re-finds its nearest neighbours.
 
-``lambda`` balances the keypoints against Eq. 4 by their noise: the data term is a weighted
+``lambda_k`` balances the keypoints against Eq. 4 by their noise: the data term is a weighted
 mean of squared distances over the whole surface, which behaves as one measurement per bone
 with the surface's noise ``sigma_d`` (metres), and only as far as the surface was seen by two
 cameras (a share ``c`` of it: the rest is a visual hull's silhouette-only facets, which bound
