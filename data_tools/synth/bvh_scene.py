@@ -65,9 +65,8 @@ def make_bvh_scene(
     radii = body_radii(reference.skeleton) * proportions.radii
     body = CapsuleBody(skeleton, radii, body_textures(skeleton, radii, rng))
     poses = [reference.pose(motion, t) for t in frames]
-    if proportions != Proportions():
-        root = [planted(reference.skeleton, skeleton, p.root, p.rotations) for p in poses]
-        poses = [replace(pose, root=r) for pose, r in zip(poses, root)]
+    root = [planted(reference.skeleton, skeleton, p.root, p.rotations) for p in poses]
+    poses = [replace(pose, root=r) for pose, r in zip(poses, root)]
     pairs = non_adjacent_pairs(body.skeleton)
     frame_ids = [f"{t:06d}" for t in frames]
     contacts = {frame: touching(body, pose, pairs) for frame, pose in zip(frame_ids, poses)}

@@ -68,10 +68,11 @@ class Proportions:
         for limb, joints in LIMBS.items():
             scale[[skeleton.index(name) for name in joints]] = getattr(self, limb)
         old = skeleton.positions
-        new = old.copy()
+        moved = np.zeros_like(old)  # zero where every factor is 1: the clip's skeleton exactly
         for j, parent in enumerate(skeleton.parents):
             if parent >= 0:
-                new[j] = new[parent] + scale[j] * (old[j] - old[parent])
+                moved[j] = moved[parent] + (scale[j] - 1) * (old[j] - old[parent])
+        new = old + moved
         new[:, 2] += old[:, 2].min() - new[:, 2].min()
         return Skeleton(skeleton.names, skeleton.parents, new)
 
