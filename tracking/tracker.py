@@ -369,7 +369,7 @@ class Tracker:
             self.model.n_parts,
             self._keypoint_noise(),
             _seen_share(observation),
-            1 if self.options.metric == "point-to-plane" else 3,
+            data.rows,
         )
         term = KeypointTerm(
             self.space, self.markers, self.views, keypoints, balance, self.options.keypoints
@@ -406,12 +406,16 @@ class Tracker:
         floor = self.options.suspect.floor_edges * self.model.edge
         return max(float(np.median(earlier)) if earlier else 0.0, floor)
 
+    def _fitted_ok(self) -> bool:
+        """Whether a tracked frame (not the model's own) is ``ok`` yet."""
+        return any(r.status == "ok" for r in self.results[1:])
+
     def _surface_noise(self, data: DataTerm, start: Pose) -> float:
         """The surface's noise the keypoints are weighed against: :meth:`_noise`, or before any
         frame is ``ok`` the frame's own RMS residual at ``start`` (which the motion since the
         model's frame inflates; the floor alone had the first frame of a four-camera window
         weigh its keypoints 1700 times less than the rest and lose an elbow)."""
-        if any(r.status == "ok" for r in self.results[1:]):
+        if self._fitted_ok():
             return self._noise()
         data.refresh(start)
         return max(data.rms(start), self._noise())
@@ -433,7 +437,7 @@ class Tracker:
         centimetres from the start, was suspect)."""
         if not self.results:
             return "ok"
-        if not any(r.status == "ok" for r in self.results[1:]):
+        if not self._fitted_ok():
             return "ok" if converged else "suspect"
         ok = converged and rms <= self.options.suspect.jump * self._noise()
         return "ok" if ok else "suspect"

@@ -183,9 +183,14 @@ class DataTerm:
         bones = self.model.parts[self._pairs.model]
         return np.einsum("kri,kin->krn", J0, P[bones]).reshape(-1, self.space.n_params)
 
+    @property
+    def rows(self) -> int:
+        """The rows ``k`` of a pair's residual: 3 point-to-point, 1 point-to-plane."""
+        return 3 if self.metric == "point-to-point" else 1
+
     def row_weights(self) -> np.ndarray:
         """``(K k,)`` the weight of each residual row."""
-        return np.repeat(self._pairs.weight, 3 if self.metric == "point-to-point" else 1)
+        return np.repeat(self._pairs.weight, self.rows)
 
     def energy(self, pose: Pose) -> float:
         r = self._residuals(self._points(pose))
