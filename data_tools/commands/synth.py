@@ -41,8 +41,10 @@ def add_parser(subparsers) -> None:
             scene.add_argument(
                 "--proportions",
                 default="",
-                help="a body unlike the clip's: factors on its limbs' lengths and its capsules' "
-                "radii, e.g. arms=1.2,legs=0.85,torso=1,radii=0.9 (default: the clip's)",
+                help="a body unlike the clip's: factors on its limbs' lengths (arms, legs, "
+                "torso) and its capsules' radii (radii, arms_radii, legs_radii, torso_radii), "
+                "hands reaching past the palm's centre (metres), e.g. "
+                "arms=1.2,legs=0.85,arms_radii=0.8,hands=0.08 (default: the clip's)",
             )
         scene.add_argument("out", type=Path, help="capture directory to create")
     p.set_defaults(run=run)

@@ -30,16 +30,26 @@ class CapsuleBody:
         radii: ``(B,)`` capsule radius per bone, metres.
         textures: one texture per bone (:class:`SolidTexture`, or the head's
             :class:`FaceTexture`), in reference coordinates.
+        reach: ``(B,)`` metres each capsule's axis goes on past its bone's child joint (a
+            hand beyond the palm's centre); ``None``: it ends there.
     """
 
     skeleton: Skeleton
     radii: np.ndarray
     textures: tuple[SolidTexture | FaceTexture, ...]
+    reach: np.ndarray | None = None
 
     @property
     def segments(self) -> np.ndarray:
-        """``(B, 2, 3)`` reference end points of each bone."""
-        return self.skeleton.positions[self.skeleton.bones]
+        """``(B, 2, 3)`` reference end points of each capsule's axis."""
+        return self._reaching(self.skeleton.positions[self.skeleton.bones])
+
+    def _reaching(self, segments: np.ndarray) -> np.ndarray:
+        if self.reach is None:
+            return segments
+        axis = segments[:, 1] - segments[:, 0]
+        axis /= np.maximum(np.linalg.norm(axis, axis=1, keepdims=True), 1e-12)
+        return np.stack([segments[:, 0], segments[:, 1] + self.reach[:, None] * axis], axis=1)
 
     def transforms(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
         return bone_transforms(self.skeleton, pose.root, pose.rotations)
@@ -49,8 +59,8 @@ class CapsuleBody:
         return joint_positions(self.skeleton, pose.root, pose.rotations)
 
     def posed_segments(self, pose: Pose) -> np.ndarray:
-        """``(B, 2, 3)`` posed end points of each bone."""
-        return self.joints(pose)[self.skeleton.bones]
+        """``(B, 2, 3)`` posed end points of each capsule's axis."""
+        return self._reaching(self.joints(pose)[self.skeleton.bones])
 
     def reference_meshes(self, edge: float) -> list[tuple[np.ndarray, np.ndarray]]:
         """One closed capsule mesh per bone in reference coordinates, edges about ``edge``."""

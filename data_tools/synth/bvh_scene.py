@@ -62,8 +62,9 @@ def make_bvh_scene(
     proportions = proportions or Proportions()
     skeleton = proportions.skeleton(reference.skeleton)
     rng = np.random.default_rng(seed)
-    radii = body_radii(reference.skeleton) * proportions.radii
-    body = CapsuleBody(skeleton, radii, body_textures(skeleton, radii, rng))
+    radii = body_radii(reference.skeleton) * proportions.radius_factors(skeleton)
+    textures = body_textures(skeleton, radii, rng)
+    body = CapsuleBody(skeleton, radii, textures, proportions.reach(skeleton))
     poses = [reference.pose(motion, t) for t in frames]
     root = [planted(reference.skeleton, skeleton, p.root, p.rotations) for p in poses]
     poses = [replace(pose, root=r) for pose, r in zip(poses, root)]

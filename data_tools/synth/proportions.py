@@ -1,6 +1,7 @@
-"""Bodies unlike the template: a BVH scene's limbs made longer or shorter and its capsules
-fatter or thinner, so that a skeleton fit and a track are tried on subjects whose proportions
-mvcap's human template was not made from (``mvcap synth bvh --proportions arms=1.2,legs=0.85``).
+"""Bodies unlike the template: a BVH scene's limbs made longer or shorter, its capsules fatter
+or thinner per limb, hands reaching past the wrist, so that a skeleton fit and a track are tried
+on subjects whose proportions mvcap's human template was not made from
+(``mvcap synth bvh --proportions arms=1.2,legs=0.85,arms_radii=0.8,hands=0.08``).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ LIMBS = {
     "torso": ("chest", "neck"),
 }
 _RANGE = between(0.5, 2.0)
+_REACH = between(0.0, 0.25)
 
 
 @dataclass(frozen=True)
@@ -30,20 +32,28 @@ class Proportions:
     Attributes:
         arms: the upper arms' and forearms' lengths; ``legs``: the thighs' and shins';
             ``torso``: the lower and upper torso's.
-        radii: every capsule's radius.
+        radii: every capsule's radius; ``arms_radii``, ``legs_radii``, ``torso_radii``: the
+            radii of those bones again (after ``radii``).
+        hands: metres the forearm's capsule reaches past the hand joint (the palm's centre,
+            where the truth puts the hand): 0, the arm ends there; 0.08, fingers.
     """
 
     arms: float = 1.0
     legs: float = 1.0
     torso: float = 1.0
     radii: float = 1.0
+    arms_radii: float = 1.0
+    legs_radii: float = 1.0
+    torso_radii: float = 1.0
+    hands: float = 0.0
 
     def __post_init__(self):
-        check(self, CaptureError, arms=_RANGE, legs=_RANGE, torso=_RANGE, radii=_RANGE)
+        factors = {name: _RANGE for name in self.__dataclass_fields__ if name != "hands"}
+        check(self, CaptureError, hands=_REACH, **factors)
 
     @classmethod
     def parse(cls, text: str) -> Proportions:
-        """``"arms=1.2,legs=0.85"`` (any of arms, legs, torso, radii)."""
+        """``"arms=1.2,legs=0.85"`` (any of the attributes)."""
         values = {}
         for item in filter(None, (part.strip() for part in text.split(","))):
             name, _, value = item.partition("=")
@@ -60,6 +70,20 @@ class Proportions:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    def radius_factors(self, skeleton: Skeleton) -> np.ndarray:
+        """``(B,)`` factor on each bone's capsule radius, in ``skeleton.bones`` order."""
+        factors = np.full(len(skeleton.bones), self.radii)
+        names = skeleton.bone_names
+        for limb, joints in LIMBS.items():
+            factors[[names.index(name) for name in joints]] *= getattr(self, f"{limb}_radii")
+        return factors
+
+    def reach(self, skeleton: Skeleton) -> np.ndarray:
+        """``(B,)`` metres each capsule reaches past its bone's child joint (the hands)."""
+        reach = np.zeros(len(skeleton.bones))
+        reach[[skeleton.bone_names.index(name) for name in ("l_hand", "r_hand")]] = self.hands
+        return reach
 
     def skeleton(self, skeleton: Skeleton) -> Skeleton:
         """``skeleton`` with each scaled bone's vector multiplied by its factor (the joints

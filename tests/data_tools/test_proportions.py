@@ -29,6 +29,7 @@ def scenes(shared_data):
     for name, proportions in (
         ("clip", Proportions()),
         ("other", Proportions(arms=1.2, legs=0.85, radii=0.9)),
+        ("hands", Proportions(arms_radii=0.8, legs_radii=1.2, hands=0.08)),
     ):
         scene = make_bvh_scene(
             clip, 403, 500, 30, n_cameras=4, resolution=(80, 60), **{"proportions": proportions}
@@ -53,6 +54,32 @@ def test_the_limbs_are_scaled_at_every_frame_and_the_rest_is_not(scenes):
     assert other.body.radii == pytest.approx(0.9 * clip.body.radii)
 
 
+def test_limb_radii_and_hands_shape_the_surface_not_the_skeleton(scenes):
+    """Thinner arms, thicker legs and hands past the wrist: the skeleton (the truth) is the
+    clip's; the ground-truth surface around a forearm is 0.8 times as thick and reaches 8 cm
+    past the hand joint (the palm's centre), measured on the rendered mesh."""
+    (clip, before), (hands, after) = scenes["clip"], scenes["hands"]
+    assert after == pytest.approx(before, abs=1e-12)
+    bones = clip.body.skeleton.bone_names
+    factor = np.ones(len(bones))
+    factor[[bones.index(n) for n in ("l_elbow", "l_hand", "r_elbow", "r_hand")]] = 0.8
+    factor[[bones.index(n) for n in ("l_knee", "l_ankle", "r_knee", "r_ankle")]] = 1.2
+    assert hands.body.radii == pytest.approx(factor * clip.body.radii)
+    names = list(clip.body.skeleton.names)
+    elbow, hand = names.index("l_elbow"), names.index("l_hand")
+    for body, pose, joints in (
+        (clip.body, clip.poses[0], before[0]),
+        (hands.body, hands.poses[0], after[0]),
+    ):
+        mesh = body.surface_mesh(pose, 0.005)
+        forearm = mesh.vertices[mesh.attributes["part"] == bones.index("l_hand")]
+        axis = (joints[hand] - joints[elbow]) / np.linalg.norm(joints[hand] - joints[elbow])
+        past = ((forearm - joints[hand]) @ axis).max()
+        radius = body.radii[bones.index("l_hand")]
+        expected = radius + (0.08 if body is hands.body else 0.0)
+        assert past == pytest.approx(expected, abs=0.004)
+
+
 def test_the_feet_keep_the_clips_floor_in_a_crouch_and_standing(scenes):
     """Shorter legs lower the root by what the pose makes of them: the lowest joint at each
     frame is where the clip's is (moving the root by the standing legs' change instead
@@ -73,7 +100,8 @@ def test_synth_records_the_proportions_and_refuses_bad_ones(shared_data, tmp_pat
     for bad, said in (
         ("arms=0.1", "arms 0.1: must be"),
         ("legs", "expected NAME=FACTOR items"),
-        ("hands=2", "expected NAME=FACTOR items"),
+        ("feet=2", "expected NAME=FACTOR items"),
+        ("hands=0.5", "hands 0.5: must be"),
         ("legs=x", "'x' is not a number"),
     ):
         assert main([*common, "--proportions", bad, str(out)]) == 1
@@ -82,7 +110,7 @@ def test_synth_records_the_proportions_and_refuses_bad_ones(shared_data, tmp_pat
         assert not out.exists()
     assert main([*common, "--proportions", "arms=1.2, legs=0.85", str(out)]) == 0
     scene = json.loads((out / "ground_truth" / "scene.json").read_text())
-    assert scene["notes"]["proportions"] == {"arms": 1.2, "legs": 0.85, "torso": 1.0, "radii": 1.0}
+    assert Proportions(**scene["notes"]["proportions"]) == Proportions(arms=1.2, legs=0.85)
     truth = read_track(out / "ground_truth" / "joints.json")
     hand, shoulder = (truth.joints.index(name) for name in ("l_hand", "l_shoulder"))
     reach = np.linalg.norm(truth.positions[:, hand] - truth.positions[:, shoulder], axis=1)
