@@ -138,30 +138,31 @@ class _Views:
         inside = None if self.inside_px is None else [self.inside_px[v] for v in keep]
         return _Views([self.cameras[v] for v in keep], self.options, inside)
 
-    def project(self, point: np.ndarray) -> np.ndarray:
-        """``(V, 2)`` pixels of ``point (3,)`` in each view, NaN where it is not in front."""
-        projected = np.full((len(self.cameras), 2), np.nan)
-        if np.isfinite(point).all():
-            for v, cam in enumerate(self.cameras):
-                uv, depth = cam.project(point[None])
-                if depth[0] > 0:
-                    projected[v] = uv[0]
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """``(P, V, 2)`` pixels of ``points (P, 3)`` in each view, NaN where a point is not in
+        front (or not finite)."""
+        projected = np.full((len(points), len(self.cameras), 2), np.nan)
+        finite = np.isfinite(points).all(axis=1)
+        for v, cam in enumerate(self.cameras):
+            uv, depth = cam.project(points[finite])
+            projected[finite, v] = np.where((depth > 0)[:, None], uv, np.nan)
         return projected
 
-    def outside(self, projected: np.ndarray) -> float:
-        """The votes against a point whose pixels are ``projected`` (``(V, 2)``, NaN: not in
-        front): per silhouette, its pixel distance outside it over the outside distance, at
-        most 1 (0 without silhouettes)."""
+    def outside(self, projected: np.ndarray) -> np.ndarray:
+        """``(P,)`` the votes against points whose pixels are ``projected`` (``(P, V, 2)``,
+        NaN: not in front): per silhouette, a point's pixel distance outside it over the
+        outside distance, at most 1 (0 without silhouettes)."""
+        votes = np.zeros(len(projected))
         if self.inside_px is None:
-            return 0.0
+            return votes
         limits = self.options.outside_share * _diagonals(self.cameras)
-        votes = 0.0
-        for uv, inside, limit in zip(projected, self.inside_px, limits):
-            if not np.isfinite(uv).all():
-                continue
-            col, row = np.rint(uv).astype(int)
-            if 0 <= row < inside.shape[0] and 0 <= col < inside.shape[1]:
-                votes += float(np.clip(-inside[row, col] / limit, 0.0, 1.0))
+        for v, (inside, limit) in enumerate(zip(self.inside_px, limits)):
+            uv = projected[:, v]
+            seen = np.isfinite(uv).all(axis=1)
+            col, row = np.rint(uv[seen]).astype(int).T
+            within = (row >= 0) & (row < inside.shape[0]) & (col >= 0) & (col < inside.shape[1])
+            at = np.flatnonzero(seen)[within]
+            votes[at] += np.clip(-inside[row[within], col[within]] / limit, 0.0, 1.0)
         return votes
 
 
@@ -239,13 +240,12 @@ def _robust_points(views: _Views, uv, confidence) -> tuple[np.ndarray, np.ndarra
     inliers = np.zeros((n_views, n_points), bool)
     for k in range(n_points):
         weights, keypoint = confidence[:, k], (normalised[:, k], uv[:, k])
-        pairs = itertools.combinations(np.flatnonzero(weights >= views.confident), 2)
-        proposals = (_scored(views, keypoint, weights, p) for p in pairs)
-        best = max(proposals, key=lambda proposal: proposal.score, default=None)
+        pairs = list(itertools.combinations(np.flatnonzero(weights >= views.confident), 2))
+        best = _best(views, keypoint, weights, pairs)
         for _ in range(2):  # again from the confident views that agree
             if best is None or set(best.agreeing) <= set(best.subset):
                 break
-            again = _scored(views, keypoint, weights, tuple(best.agreeing))
+            again = _best(views, keypoint, weights, [tuple(best.agreeing)])
             if again.score <= 0 or len(again.agreeing) < 2:
                 break
             best = again
@@ -257,7 +257,7 @@ def _robust_points(views: _Views, uv, confidence) -> tuple[np.ndarray, np.ndarra
 
 @dataclass(frozen=True, eq=False)
 class _Proposal:
-    """A point triangulated from the views ``subset``: its MSAC score (see :func:`_scored`)
+    """A point triangulated from the views ``subset``: its MSAC score (see :func:`_best`)
     and the confident views that agree with it."""
 
     score: float
@@ -266,31 +266,42 @@ class _Proposal:
     subset: tuple
 
 
-def _scored(views: _Views, keypoint, weights: np.ndarray, subset: tuple) -> _Proposal:
-    """The point ``subset``'s views give one keypoint (``keypoint``: its normalised and pixel
+def _best(views: _Views, keypoint, weights: np.ndarray, subsets: list[tuple]):
+    """The highest-scoring (the first of equals) of the points that each of ``subsets`` (view
+    index tuples of one size) gives one keypoint (``keypoint``: its normalised and pixel
     detections, each ``(V, 2)``; ``weights (V,)`` the detector's confidence), scored as in
     MSAC: each view that agrees gives its confidence times ``1 - (error / limit)^2``, each
-    silhouette the point is outside of takes its vote (:meth:`_Views.outside`)."""
+    silhouette the point is outside of takes its vote (:meth:`_Views.outside`); ``None``
+    without subsets."""
+    if not subsets:
+        return None
     xy, uv = keypoint
-    point = _dlt(views.cameras, xy, weights, list(subset))
-    projected = views.project(point)
-    error = np.where(weights > 0, np.linalg.norm(projected - uv, axis=1), np.nan)
+    points = _dlt(views.cameras, xy, weights, subsets)
+    projected = views.project(points)
+    error = np.where(weights > 0, np.linalg.norm(projected - uv, axis=2), np.nan)
     error = np.nan_to_num(error, nan=np.inf)
     limits = views.inlier_px
     agreement = np.maximum(1.0 - (error / limits) ** 2, 0.0)
-    score = float(weights @ agreement) - views.outside(projected)
-    confident = np.flatnonzero((error <= limits) & (weights >= views.confident))
-    return _Proposal(score, point, confident, tuple(subset))
+    outside = views.outside(projected)
+    scores = [float(weights @ a) - float(o) for a, o in zip(agreement, outside)]
+    best = int(np.argmax(scores))
+    confident = np.flatnonzero((error[best] <= limits) & (weights >= views.confident))
+    return _Proposal(scores[best], points[best], confident, tuple(subsets[best]))
 
 
-def _dlt(cameras, xy: np.ndarray, weights: np.ndarray, views: list[int]) -> np.ndarray:
-    """The point ``(3,)`` whose projections best meet normalised ``xy (V, 2)`` in ``views``,
-    rows weighted by ``weights``: the smallest singular vector of the stacked DLT rows."""
+def _dlt(cameras, xy: np.ndarray, weights: np.ndarray, subsets: list[tuple]) -> np.ndarray:
+    """``(P, 3)``: per view subset (of one size), the point whose projections best meet
+    normalised ``xy (V, 2)`` in its views, rows weighted by ``weights``: the smallest singular
+    vector of the stacked DLT rows (NaN at infinity)."""
     rows = []
-    for v in views:
-        P = np.hstack([cameras[v].R, cameras[v].t[:, None]])
-        x, y = xy[v]
-        rows += [weights[v] * (x * P[2] - P[0]), weights[v] * (y * P[2] - P[1])]
+    for subset in subsets:
+        rows.append([])
+        for v in subset:
+            P = np.hstack([cameras[v].R, cameras[v].t[:, None]])
+            x, y = xy[v]
+            rows[-1] += [weights[v] * (x * P[2] - P[0]), weights[v] * (y * P[2] - P[1])]
     _, _, vt = np.linalg.svd(np.asarray(rows))
-    h = vt[-1]
-    return h[:3] / h[3] if abs(h[3]) > 1e-12 else np.full(3, np.nan)
+    h = vt[:, -1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        points = h[:, :3] / h[:, 3:]
+    return np.where(np.abs(h[:, 3:]) > 1e-12, points, np.nan)
