@@ -19,6 +19,15 @@ from tracking.model import SkinBoneModel
 from tracking.neighbours import KnnIndex, NeighbourIndex
 from tracking.observation import Observation, fitted_normals
 from tracking.pose import Pose, PoseSpace
+from tracking.reseat import (
+    Limb,
+    LimbFit,
+    ReseatOptions,
+    limb_fit,
+    limb_starts,
+    limbs,
+    lost_limbs,
+)
 from tracking.solver import ConvergenceCriteria, FitResult, LMOptions, fit
 from tracking.template import TemplateOptions
 from tracking.terms.base import Term
@@ -80,6 +89,8 @@ class TrackOptions:
         model: how the first frame's mesh becomes the model (:mod:`tracking.template`).
         keypoints: how 2D detections enter, where the tracker is given them
             (:mod:`tracking.terms.keypoints`).
+        reseat: when a limb that has left the observed surface is started again
+            (:mod:`tracking.reseat`).
     """
 
     method: str = "full"
@@ -94,6 +105,7 @@ class TrackOptions:
     suspect: SuspectRule = field(default_factory=SuspectRule)
     model: TemplateOptions = field(default_factory=TemplateOptions)
     keypoints: KeypointOptions = field(default_factory=KeypointOptions)
+    reseat: ReseatOptions = field(default_factory=ReseatOptions)
 
     def __post_init__(self):
         if self.method not in METHODS:
@@ -124,7 +136,11 @@ class TrackedFrame:
         status: ``"ok"``, ``"suspect"``, or ``"missing"`` (no usable observation: the previous
             pose carried forward, ``energy`` and ``rms`` NaN).
         start: where the kept fit started: ``"prediction"``, ``"previous"``, ``"last ok"`` (the
-            last frame that was not suspect) or ``"rest"``.
+            last frame that was not suspect), ``"rest"``, or ``"reseat <joint> <k>"`` (a lost
+            limb started again: :mod:`tracking.reseat`).
+        lost: the joints of the limbs found lost after the first fit (started again);
+            ``limbs``: how the kept fit's limbs meet the observed points (``None``: not
+            looked at).
         seconds: wall time of the frame; ``timings``: its seconds per stage (normals, search,
             jacobian, solve).
         reason: why a ``"missing"`` frame had no observation; ``None`` otherwise.
@@ -147,6 +163,13 @@ class TrackedFrame:
     reason: str | None = None
     keypoint_px: float | None = None
     mirrored: tuple[int, ...] = ()
+    lost: tuple[str, ...] = ()
+    limbs: LimbFit | None = None
+
+    @property
+    def reseated(self) -> str | None:
+        """The joint of the limb started again where the kept fit began (``None``: none)."""
+        return self.start.split()[1] if self.start.startswith("reseat") else None
 
 
 @dataclass(frozen=True)
@@ -186,6 +209,7 @@ class Tracker:
         self.model, self.markers, self.views = model, markers, views
         self.options = options or TrackOptions()
         self.space = PoseSpace(model.skeleton)
+        self.limbs = limbs(model.skeleton)
         self.index = index
         self.contact_options = self.options.contact or ContactOptions.derived(model.edge)
         uses_contact, uses_reliability = METHODS[self.options.method]
@@ -208,6 +232,8 @@ class Tracker:
         A frame started from the constant-velocity prediction that comes out suspect is fitted
         again from the previous pose (motion can change abruptly: paper-cg's arms stop folding
         and start tilting at t8); the better fit is kept: not suspect first, then lower energy.
+        A limb the kept fit has lost is started again in other directions
+        (:mod:`tracking.reseat`), kept by the same rule.
         """
         start = time.perf_counter()
         timings = Timings()
@@ -225,7 +251,12 @@ class Tracker:
                 tries.append(self._attempt(origin, *fitted))
                 if tries[-1].status == "ok":
                     break
-        best = min(tries, key=lambda a: (a.status != "ok", a.result.energy))
+        best = min(tries, key=_preferred)
+        limbs = self._limb_fit(best, observation, observed) if self.results else None
+        lost = self._lost(limbs)
+        if lost:
+            best = self._reseated(lost, tries, seen, timings)
+            limbs = self._limb_fit(best, observation, observed)
         frame = TrackedFrame(
             pose=best.result.pose,
             joints=self.space.joints(best.result.pose),
@@ -240,9 +271,49 @@ class Tracker:
             timings=timings.as_dict(),
             keypoint_px=best.keypoint_px,
             mirrored=best.mirrored,
+            lost=tuple(self.model.skeleton.names[limb.joint] for limb in lost),
+            limbs=limbs,
         )
         self.results.append(frame)
         return frame
+
+    def _limb_fit(
+        self, attempt: _Attempt, observation: Observation, observed: NeighbourIndex
+    ) -> LimbFit | None:
+        if not self.options.reseat.enabled or not self.limbs:
+            return None
+        pose, points = attempt.result.pose, observation.points
+        return limb_fit(
+            self.model,
+            self.space,
+            pose,
+            points,
+            observed,
+            self.limbs,
+            self.options.reseat,
+            self.index,
+        )
+
+    def _lost(self, fit: LimbFit | None) -> list[Limb]:
+        """The limbs ``fit`` shows lost (:func:`~tracking.reseat.lost_limbs`)."""
+        if fit is None:
+            return []
+        earlier = [r.limbs for r in self.results[1:] if r.status == "ok" and r.limbs is not None]
+        return lost_limbs(fit, earlier, self.limbs, self.options.reseat)
+
+    def _reseated(self, lost: list[Limb], tries: list[_Attempt], seen: tuple, timings) -> _Attempt:
+        """The frame's best fit once each ``lost`` limb is started again: its starts
+        (:func:`~tracking.reseat.limb_starts`, from the best fit so far) fitted at the
+        coarsest level, the lowest in energy fitted on to the end and added to ``tries``."""
+        coarse = self.options.strides[:1]
+        best = min(tries, key=_preferred)
+        for limb in lost:
+            starts = limb_starts(self.space, best.result.pose, limb)
+            fits = [(o, self._fit(*seen, p, timings, coarse)[1]) for o, p in starts]
+            origin, result = min(fits, key=lambda f: f[1].energy)
+            tries.append(self._attempt(f"reseat {origin}", *self._fit(*seen, result.pose, timings)))
+            best = min(tries, key=_preferred)
+        return best
 
     def fit_from(self, observation: Observation, pose: Pose) -> tuple[FitResult, float]:
         """One fit of ``observation`` started at ``pose``, outside the sequence (nothing is
@@ -320,10 +391,12 @@ class Tracker:
         keypoints: KeypointFrame | None,
         pose: Pose,
         timings: Timings,
+        strides: tuple[int, ...] | None = None,
     ) -> tuple[list[Term], FitResult]:
-        """Each level in turn from ``pose``; the last (stride 1) gives the energy."""
+        """Each level in turn from ``pose`` (``strides``: the options'); the last gives the
+        energy."""
         iterations = lm_steps = 0
-        for stride in self.options.strides:
+        for stride in strides or self.options.strides:
             terms = self._terms(observation, observed, keypoints, stride, timings, pose)
             result = fit(
                 terms,
@@ -441,6 +514,11 @@ class Tracker:
             return "ok" if converged else "suspect"
         ok = converged and rms <= self.options.suspect.jump * self._noise()
         return "ok" if ok else "suspect"
+
+
+def _preferred(attempt: _Attempt) -> tuple[bool, float]:
+    """The order in which fits of a frame are kept: ``ok`` first, then the lower energy."""
+    return attempt.status != "ok", attempt.result.energy
 
 
 def _seen_share(observation: Observation) -> float:

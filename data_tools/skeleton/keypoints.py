@@ -2,7 +2,8 @@
 step's, CAPTURE/keypoints/), triangulated robustly (:mod:`recon.triangulation`: RANSAC over
 views, confidence weights, distortion, a left/right mirror per view), then mapped onto mvcap's
 human joints (:mod:`data_tools.detect.landmarks`); where few cameras see the subject, each
-bone as long as the keypoints make it over several frames (:func:`lengths_over_frames`)."""
+bone as long as the keypoints make it over several frames (:func:`lengths_over_frames`), and
+where many do, the hands and ankles (:func:`extremities_over_frames`)."""
 
 from __future__ import annotations
 
@@ -74,6 +75,31 @@ def lengths_over_frames(
         for name, f, d in zip(skeleton.bone_names, seen.T, spread)
     }
     return skeleton.with_lengths(median), record
+
+
+# Bones whose body goes on past their joint (a hand past the palm's centre, a foot below the
+# ankle): a capsule fitted to the hull or the rims reaches to the fingertips or the sole, and
+# only the detector knows where the joint is.
+EXTREMITIES = ("l_hand", "r_hand", "l_ankle", "r_ankle")
+
+
+def extremities_over_frames(
+    skeleton: Skeleton, capture: Capture, frames: list[str], template: Skeleton, floor: float
+) -> tuple[Skeleton, dict[str, float]]:
+    """``skeleton`` (fitted to the hull and rims) with each of :data:`EXTREMITIES` as long as
+    the keypoints make it over ``frames`` (:func:`lengths_over_frames`) where its fitted length
+    is off theirs by more than three standard deviations of their spread and ``floor``
+    (metres, the fit's own resolution); returns it and, per bone changed, both lengths."""
+    measured, record = lengths_over_frames(skeleton, capture, frames, template)
+    lengths = skeleton.lengths.copy()
+    changed = {}
+    for name in EXTREMITIES:
+        bone, spread = skeleton.bone_names.index(name), record[name]["spread_m"]
+        fitted, detected = float(lengths[bone]), float(measured.lengths[bone])
+        if spread is not None and abs(detected - fitted) > max(3 * 1.4826 * spread, floor):
+            lengths[bone] = detected
+            changed[name] = {"fitted_m": round(fitted, 4), "keypoints_m": round(detected, 4)}
+    return skeleton.with_lengths(lengths), changed
 
 
 class KeypointsUnusable(CaptureError):

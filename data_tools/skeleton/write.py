@@ -19,7 +19,11 @@ from data_tools.skeleton.compare import preferred
 from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs, skeleton_digest
-from data_tools.skeleton.keypoints import KeypointsUnusable, lengths_over_frames
+from data_tools.skeleton.keypoints import (
+    KeypointsUnusable,
+    extremities_over_frames,
+    lengths_over_frames,
+)
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
 from data_tools.skeleton.rims import border_sides, rim_rays
@@ -93,6 +97,7 @@ def make_skeleton(root: Path, options: SkeletonOptions, force: bool = False) -> 
     if options.method == "keypoints" and fitted[3]["refined"] is not None:
         other = _fitted(views, mesh, edge, rays, replace(options, method="hull"), None)
         fitted = preferred(fitted, other, rays, edge)
+        fitted = _extremities(fitted, (used, window), options.template, edge)
     start, skeleton, radii, record = fitted
     record |= {
         "method": options.method,
@@ -137,6 +142,25 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
         skeleton, radii, body, mesh, edge, views, rays, options
     )
     return start, skeleton, radii, record | checked
+
+
+# Frames whose keypoints measure the hands and ankles: each costs a triangulation (3 s at 12
+# views), and ten give their spread.
+EXTREMITY_FRAMES = 10
+
+
+def _extremities(fitted: tuple, frames: tuple, template: Path | None, edge: float) -> tuple:
+    """A tight hull's fit (start, skeleton, radii, record) with the hands and ankles where
+    the keypoints of ``frames`` (the capture, the window's frames; at most
+    :data:`EXTREMITY_FRAMES` of them, spread) put them (:func:`extremities_over_frames`): a
+    capsule fitted to a hand's hull reaches to the fingertips, 8 cm past the joint on a body
+    with hands."""
+    start, skeleton, radii, record = fitted
+    human = template_body(template)[0]
+    capture, window = frames
+    every = window[:: -(-len(window) // EXTREMITY_FRAMES)]
+    skeleton, changed = extremities_over_frames(skeleton, capture, every, human, 2 * edge)
+    return start, skeleton, radii, record | {"extremities_from_keypoints": changed}
 
 
 def _checked_on_hull(skeleton, radii, body_radii, mesh, edge, views, rays, options):

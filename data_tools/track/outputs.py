@@ -144,6 +144,9 @@ def track_record(
     record["skipped"] = [
         {"frame": f, "reason": r.reason} for f, r in zip(frames, results) if r.status == "missing"
     ]
+    record["reseated"] = [
+        {"frame": f, "limb": r.reseated} for f, r in zip(frames, results) if r.reseated
+    ]
     record["tracker"] = {
         "method": options.method,
         "metric": options.metric,
@@ -195,6 +198,8 @@ def _frame_extras(tracker: Tracker, result: TrackedFrame, names: tuple[str, ...]
     if result.keypoint_px is not None:
         extras["keypoint_px"] = _finite_or_none(round(result.keypoint_px, 2))
         extras["mirrored_views"] = [names[v] for v in result.mirrored]
+    if result.lost:
+        extras["lost_limbs"] = list(result.lost)
     if result.reason:
         extras["reason"] = result.reason
     return extras

@@ -31,6 +31,7 @@ def track_summary(
     results = tracker.results
     suspect = [f for f, r in zip(frames, results) if r.status == "suspect"]
     missing = [f"{f} ({r.reason})" for f, r in zip(frames, results) if r.status == "missing"]
+    reseated = [f"{f}:{r.reseated}" for f, r in zip(frames, results) if r.reseated]
     note = " (not fitted: pose interpolated or carried)"
     carried = _listed(missing, "; ") + note if missing else "none"
     seconds = [r.seconds for r in results[1:] if r.status != "missing"] or [0.0]
@@ -42,6 +43,7 @@ def track_summary(
         _keypoint_line(tracker, keypoints, why),
         f"time         median {np.median(seconds):.2f} s per frame",
         f"suspect      {_suspect(tracker, suspect, len(frames))}",
+        f"re-seated    {_listed(reseated) or 'none'}",
         f"missing      {carried}",
         f"written      {out / 'track.json'}, {out / 'model'}/",
         f"motion       {out / 'motion.bvh'}, {out / 'motion.glb'}, {out / 'joints.c3d'}",

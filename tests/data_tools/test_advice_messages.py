@@ -24,7 +24,7 @@ def test_an_uninformative_zncc_says_what_the_track_is(tmp_path, capsys):
 
 
 def _summary(statuses: list[str]) -> str:
-    results = [SimpleNamespace(status=s, seconds=0.1, reason="") for s in statuses]
+    results = [SimpleNamespace(status=s, seconds=0.1, reason="", reseated=None) for s in statuses]
     model = SimpleNamespace(vertices=[0] * 10, edge=0.01, zncc_informative=True)
     tracker = SimpleNamespace(results=results, options=TrackOptions(), model=model)
     frames = [f"{i:06d}" for i in range(len(statuses))]

@@ -154,6 +154,33 @@ def test_a_detector_skeleton_the_hull_refutes_gives_way_to_the_hull_method(
     assert error.mean() < edge, (error.round(3), edge)
 
 
+def test_the_keypoints_put_the_hands_of_a_body_with_hands_where_the_hull_cannot(
+    shared_data, tmp_path
+):
+    """A body whose hands reach 8 cm past the palm's centre (the joint), 12 views: fitted to
+    the hull and the rims, the forearm reaches the fingertips (measured 38-39 cm against 30);
+    the keypoints (simulated from the truth, no detector runs) put each hand back, at the
+    length they measure over the frames (0.33 cm mean, 1.5 the worst joint). With 8 views the
+    arm check moves the left arm 35 cm (docs/skeleton.md, known limits)."""
+    from data_tools.synth.keypoints import simulate_keypoints
+
+    clip = shared_data / "cmu-mocap" / "002_05.bvh"
+    root = tmp_path / "hands"
+    argv = ["synth", "bvh", str(clip), str(root), "--start", "331", "--stop", "337"]
+    argv += ["--proportions", "hands=0.08", "--cameras", "12", "--resolution", "320x240"]
+    assert main([*argv, "--quiet"]) == 0
+    truth = read_track(root / "ground_truth" / "joints.json").positions_of("000331")
+    (root / "skeleton.json").unlink()
+    simulate_keypoints(root)
+    assert main(["skeleton", str(root), "--method", "keypoints"]) == 0
+    error = np.linalg.norm(read_skeleton(root / "skeleton.json").positions - truth, axis=1)
+    changed = json.loads((root / "skeleton_fit.json").read_text())["extremities_from_keypoints"]
+    assert set(changed) == {"l_hand", "r_hand"}, changed
+    for bone in changed.values():
+        assert bone["fitted_m"] - bone["keypoints_m"] > 0.05, changed
+    assert error.mean() < 0.015 and error.max() < 0.03, error.round(3)
+
+
 @NO_POSE
 def test_the_keypoints_method_places_every_joint_near_the_truth(keypoint_capture):
     error, edge = joint_errors(keypoint_capture)
