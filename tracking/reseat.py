@@ -12,7 +12,10 @@ points (the frame's own noise, whatever the cameras and the voxel). A limb is lo
 - observed points far from the whole model lie within its reach, more of them (for its size)
   than at twice the earlier frames' median: the limb is somewhere else, and what it left is
   still near the body (an arm that hung by the side when it rose). Against the earlier frames,
-  because a hull from few cameras keeps phantom parts next to the body in every frame.
+  because a hull keeps phantom parts next to the body; and only where the first mesh's ZNCC
+  tells the surface from them (the model's ``zncc_informative``): on the Pose2Sim demo's four
+  views, whose phantoms come and go, this test flagged 13 of 50 frames and made tracking ten
+  times slower for nothing (14.9 px in the held-out camera, 14.8 with it).
 """
 
 from __future__ import annotations
@@ -133,11 +136,18 @@ def limb_fit(
     return LimbFit(own, unexplained, far)
 
 
-def lost_limbs(fit: LimbFit, earlier: list[LimbFit], limbs: list[Limb], options: ReseatOptions):
+def lost_limbs(
+    fit: LimbFit,
+    earlier: list[LimbFit],
+    limbs: list[Limb],
+    options: ReseatOptions,
+    strays: bool = True,
+) -> list[Limb]:
     """The limbs ``fit`` shows lost (see the module's docstring); ``earlier``: the fits of
-    the earlier frames kept ``ok``."""
+    the earlier frames kept ``ok``; ``strays``: whether the observed points far from the model
+    count (the surface is told from phantoms)."""
     usual = np.median([e.unexplained for e in earlier], axis=0) if earlier else 0.0
-    stray = fit.unexplained > np.maximum(options.unexplained, 2 * usual)
+    stray = strays & (fit.unexplained > np.maximum(options.unexplained, 2 * usual))
     return [limb for limb, away, gone in zip(limbs, fit.own > fit.far, stray) if away or gone]
 
 

@@ -299,7 +299,8 @@ class Tracker:
         if fit is None:
             return []
         earlier = [r.limbs for r in self.results[1:] if r.status == "ok" and r.limbs is not None]
-        return lost_limbs(fit, earlier, self.limbs, self.options.reseat)
+        strays = self.model.zncc_informative
+        return lost_limbs(fit, earlier, self.limbs, self.options.reseat, strays)
 
     def _reseated(self, lost: list[Limb], tries: list[_Attempt], seen: tuple, timings) -> _Attempt:
         """The frame's best fit once each ``lost`` limb is started again: its starts
