@@ -24,6 +24,7 @@ import numpy as np
 from checks.numbers import check, counts
 from data_tools.errors import CaptureError
 from data_tools.skeleton.search import (
+    ARM_TIE,
     RIM_TIE,
     SEARCH_COARSENING,
     FitCosts,
@@ -186,6 +187,8 @@ def fit_template(
     plausible = _plausible(tracker, fits, up) if human else list(fits)
     smallest = min(fits[k][1] for k in plausible)
     key = min((k for k in plausible if fits[k][1] <= RIM_TIE * smallest), key=costs)
+    if human:
+        key = _shape_by_rims(key, fits, costs, [k for k in fits if not twisted(k)])
     for side in "lr" if human else ():
         key = arm_restarts(tracker(key), observation, fits, key, side, costs.better)
     body = bodies[_body_name(key)]
@@ -202,6 +205,24 @@ def _body_name(key: str) -> str:
     return key.split(",")[0].split()[1]
 
 
+def _shape_by_rims(key: str, fits: dict, costs: FitCosts, straight: list[str]) -> str:
+    """``key`` or, where the rims clearly prefer it (:data:`_SHAPE_RIMS`), the best fit of
+    another whole-body start among the ``straight`` ones (torso not twisted) whose residual is
+    within ``ARM_TIE`` of ``key``'s. Scaled to the hull's height, a shorter start (seated,
+    crouched) is larger and thicker than a standing one, and a thick standing subject's hull
+    fitted the seated start better (002_05 ``stocky``: 3.6 cm against 4.1, 20.6 cm off the
+    truth) while its outlines are a standing person's."""
+    best: dict[str, str] = {}
+    for k in straight:
+        shape = _body_name(k)
+        if shape != _body_name(key) and (shape not in best or fits[k][1] < fits[best[shape]][1]):
+            best[shape] = k
+    others = [k for k in best.values() if fits[k][1] <= ARM_TIE * fits[key][1]]
+    chosen = min(others, key=costs, default=key)
+    return chosen if costs(chosen) < _SHAPE_RIMS * costs(key) else key
+
+
+_SHAPE_RIMS = 0.5  # another body shape is taken where its rim cost is under half the kept one's
 _TIE = 1.1  # fits within this factor of the smallest residual are equally good
 _KNEE_BEND = np.deg2rad(15.0)  # a knee bent more than this is bent one way or the other
 # A person turns the shoulders against the hips by 60 degrees at most; a capsule body whose
