@@ -35,7 +35,8 @@ def add_parser(subparsers) -> None:
         type=int,
         default=30,
         metavar="N",
-        help="few cameras: bone lengths from the keypoints of N frames from --frame (default 30)",
+        help="keypoints method: bone lengths from the keypoints of N frames from --frame on "
+        "few cameras, the hands' and ankles' from up to 10 of them on many (default 30)",
     )
     p.add_argument("--force", action="store_true", help="replace an existing skeleton.json")
     p.set_defaults(run=run)

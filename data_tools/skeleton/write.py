@@ -53,7 +53,8 @@ class SkeletonOptions:
         silhouettes' rims.
     length_frames: on a loose hull (few cameras) the keypoints method makes each bone as long
         as the median of its lengths in the keypoints of this many frames from the fitted one
-        (default 30, a second at 30 frames per second), instead of fitting the rims.
+        (default 30, a second at 30 frames per second), instead of fitting the rims; on a
+        tight one the hands and ankles, from up to :data:`EXTREMITY_FRAMES` of them.
     """
 
     method: str = "keypoints"
