@@ -117,14 +117,19 @@ def limb_fit(
     limbs: list[Limb],
     options: ReseatOptions,
     index: Callable[[np.ndarray], NeighbourIndex],
+    strays: bool = True,
 ) -> LimbFit:
     """How ``limbs`` at ``pose`` meet the observed ``points`` ``(M, 3)`` (``observed``: their
-    nearest-neighbour index; ``index`` builds one of the posed model)."""
+    nearest-neighbour index; ``index`` builds one of the posed model); ``strays``: whether the
+    observed points far from the model count (the surface is told from phantoms), else none
+    is looked for and ``unexplained`` is 0."""
     vertices, _ = model.posed(*space.bone_transforms(pose))
     _, to_observed = observed.nearest(vertices)
     far = max(options.lost * float(np.median(to_observed)), options.floor_edges * model.edge)
-    _, to_model = index(vertices).nearest(points)
-    stray = points[to_model > far]
+    stray = points[:0]
+    if strays:
+        _, to_model = index(vertices).nearest(points)
+        stray = points[to_model > far]
     joints = space.joints(pose)
     parts = model.slices()
     own, unexplained = np.zeros(len(limbs)), np.zeros(len(limbs))
@@ -137,17 +142,12 @@ def limb_fit(
 
 
 def lost_limbs(
-    fit: LimbFit,
-    earlier: list[LimbFit],
-    limbs: list[Limb],
-    options: ReseatOptions,
-    strays: bool = True,
+    fit: LimbFit, earlier: list[LimbFit], limbs: list[Limb], options: ReseatOptions
 ) -> list[Limb]:
     """The limbs ``fit`` shows lost (see the module's docstring); ``earlier``: the fits of
-    the earlier frames kept ``ok``; ``strays``: whether the observed points far from the model
-    count (the surface is told from phantoms)."""
+    the earlier frames kept ``ok``."""
     usual = np.median([e.unexplained for e in earlier], axis=0) if earlier else 0.0
-    stray = strays & (fit.unexplained > np.maximum(options.unexplained, 2 * usual))
+    stray = fit.unexplained > np.maximum(options.unexplained, 2 * usual)
     return [limb for limb, away, gone in zip(limbs, fit.own > fit.far, stray) if away or gone]
 
 

@@ -292,6 +292,7 @@ class Tracker:
             self.limbs,
             self.options.reseat,
             self.index,
+            self.model.zncc_informative,
         )
 
     def _lost(self, fit: LimbFit | None) -> list[Limb]:
@@ -299,8 +300,7 @@ class Tracker:
         if fit is None:
             return []
         earlier = [r.limbs for r in self.results[1:] if r.status == "ok" and r.limbs is not None]
-        strays = self.model.zncc_informative
-        return lost_limbs(fit, earlier, self.limbs, self.options.reseat, strays)
+        return lost_limbs(fit, earlier, self.limbs, self.options.reseat)
 
     def _reseated(self, lost: list[Limb], tries: list[_Attempt], seen: tuple, timings) -> _Attempt:
         """The frame's best fit once each ``lost`` limb is started again: its starts

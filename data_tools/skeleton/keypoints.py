@@ -85,7 +85,7 @@ EXTREMITIES = ("l_hand", "r_hand", "l_ankle", "r_ankle")
 
 def extremities_over_frames(
     skeleton: Skeleton, capture: Capture, frames: list[str], template: Skeleton, floor: float
-) -> tuple[Skeleton, dict[str, float]]:
+) -> tuple[Skeleton, dict[str, dict[str, float]]]:
     """``skeleton`` (fitted to the hull and rims) with each of :data:`EXTREMITIES` as long as
     the keypoints make it over ``frames`` (:func:`lengths_over_frames`) where its fitted length
     is off theirs by more than three standard deviations of their spread and ``floor``
