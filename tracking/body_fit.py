@@ -63,15 +63,18 @@ def fit_body_to_rims(
     directions: np.ndarray,
     spacing: float,
     options: BodyFitOptions = BodyFitOptions(),
+    held: tuple[str, ...] = (),
 ) -> tuple[Skeleton, np.ndarray]:
     """The skeleton's joints and its ``(B,)`` capsule radii (metres) fitted to the rim rays
     ``origins + t directions`` (``(N, 3)`` each, unit directions, metres) that pass
-    ``spacing`` metres apart at the subject."""
+    ``spacing`` metres apart at the subject; the joints named in ``held`` stay where they
+    are."""
     if len(radii) != len(skeleton.bones):
         raise TrackingError(f"{len(skeleton.bones)} bones need {len(skeleton.bones)} radii")
     if len(origins) == 0:
         raise TrackingError("no rim rays: the silhouettes are empty")
     start = skeleton.positions.copy()
+    free = np.repeat(~np.isin(skeleton.names, held), 3)
     joints, radii = start.copy(), np.asarray(radii, dtype=np.float64).copy()
     limits = _MAX_RADIUS * np.maximum(radii, spacing)
     bones = skeleton.bones
@@ -80,8 +83,10 @@ def fit_body_to_rims(
         labels = np.argmin(np.abs(surface), axis=1)
         near = np.abs(surface[np.arange(len(origins)), labels]) <= options.reach * radii[labels]
         rays = origins[near], directions[near], labels[near]
-        solution = _solve(joints, radii, limits, start, rays, bones, spacing, options)
-        joints, radii = solution[: joints.size].reshape(-1, 3), solution[joints.size :]
+        solution = _solve(joints, radii, limits, start, free, rays, bones, spacing, options)
+        joints = start.copy()
+        joints.flat[free] = solution[: free.sum()]
+        radii = solution[free.sum() :]
     return Skeleton(skeleton.names, skeleton.parents, joints), radii
 
 
@@ -107,44 +112,52 @@ def _all_distances(origins, directions, segments) -> np.ndarray:
     )
 
 
-def _solve(joints, radii, limits, start, rays, bones, spacing, options) -> np.ndarray:
-    n = joints.size
+def _solve(joints, radii, limits, start, free, rays, bones, spacing, options) -> np.ndarray:
+    """The ``free`` ones of the ``3 J`` joint coordinates, then the radii."""
     origins, directions, labels = rays
+    k = int(free.sum())
 
     def residuals(x):
-        X, r = x[:n].reshape(-1, 3), x[n:]
+        X = start.copy()
+        X.flat[free] = x[:k]
+        r = x[k:]
         a, b = X[bones[labels, 0]], X[bones[labels, 1]]
         distance = line_segment_distances(origins, directions, a, b)
         return np.concatenate(
-            [(distance - r[labels]) / spacing, (X - start).ravel() / options.prior]
+            [(distance - r[labels]) / spacing, (x[:k] - start.flat[free]) / options.prior]
         )
 
-    x0 = np.concatenate([joints.ravel(), radii])
+    x0 = np.concatenate([joints.flat[free], radii])
     reach = _MAX_MOVE * options.prior
-    lower = np.concatenate([start.ravel() - reach, np.full(len(radii), 0.1 * spacing)])
-    upper = np.concatenate([start.ravel() + reach, limits])
+    lower = np.concatenate([start.flat[free] - reach, np.full(len(radii), 0.1 * spacing)])
+    upper = np.concatenate([start.flat[free] + reach, limits])
     result = least_squares(
         residuals,
         np.clip(x0, lower + 1e-12, upper - 1e-12),
         bounds=(lower, upper),
         loss="soft_l1",
-        jac_sparsity=_sparsity(labels, bones, n, len(radii)),
+        jac_sparsity=_sparsity(labels, bones, free, len(radii)),
         max_nfev=50,
     )
     return result.x
 
 
-def _sparsity(labels, bones, n_joint_values, n_bones):
-    """Which parameters each residual depends on: a ray its bone's two joints and radius, a
-    joint prior its own coordinate."""
+def _sparsity(labels, bones, free, n_bones):
+    """Which parameters (the ``free`` joint coordinates, then the radii) each residual
+    depends on: a ray its bone's free joint coordinates and its radius, a joint prior its
+    own coordinate."""
     from scipy.sparse import coo_matrix
 
+    k = int(free.sum())
+    column = np.full(free.size, -1)
+    column[free] = np.arange(k)
     m = len(labels)
     ends = bones[labels]  # (m, 2)
-    joint_columns = (3 * ends[:, :, None] + np.arange(3)).reshape(m, 6)
-    columns = np.hstack([joint_columns, n_joint_values + labels[:, None]])
-    rows = np.repeat(np.arange(m), 7)
-    rows = np.concatenate([rows, m + np.arange(n_joint_values)])
-    columns = np.concatenate([columns.ravel(), np.arange(n_joint_values)])
-    shape = (m + n_joint_values, n_joint_values + n_bones)
+    joint_columns = column[(3 * ends[:, :, None] + np.arange(3)).reshape(m, 6)]
+    columns = np.hstack([joint_columns, k + labels[:, None]])
+    rows = np.repeat(np.arange(m), 7).reshape(m, 7)
+    used = columns >= 0
+    rows = np.concatenate([rows[used], m + np.arange(k)])
+    columns = np.concatenate([columns[used], np.arange(k)])
+    shape = (m + k, k + n_bones)
     return coo_matrix((np.ones(len(rows), np.int8), (rows, columns)), shape=shape)

@@ -58,7 +58,8 @@ def _found(record: dict) -> str:
 def _loose(record: dict) -> str:
     """What a hull too loose to check the fit on means, and what to do."""
     if "lengths" in record:
-        unchecked = "the detector's joints kept"
+        rims = " and ".join(record.get("from_rims", []))
+        unchecked = "the detector's joints kept" + (f" ({rims} from the outlines)" if rims else "")
     elif record["method"] == "keypoints":
         unchecked = "the arms were not checked on the hull and are the detector's"
     else:

@@ -6,6 +6,7 @@ paths (skipped, with what to install, without the pose extra)."""
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -311,6 +312,35 @@ def test_three_views_loose_hull_the_rims_still_hold_the_body(seen):
         truth, [cameras[i] for i in three], [masks[i] for i in three]
     )
     assert after.mean() < 0.8 * before.mean(), (before.mean(), after.mean())
+
+
+def test_held_joints_stay_and_four_views_outlines_place_a_bent_chest():
+    """A chest 7 cm in front of the line from the pelvis to the neck (the CMU rigs put theirs
+    2-9 cm off it) and a start with it on that line, as the template's shares between the
+    detector's hips and shoulders put it: with every other joint but the neck held, four
+    views' rims move the chest onto the torso's bend and the held joints stay."""
+    scene = make_humanoid(n_cameras=8, resolution=(320, 240))
+    rest = scene.body.skeleton
+    chest, neck, pelvis = (rest.index(n) for n in ("chest", "neck", "pelvis"))
+    joints = rest.positions.copy()
+    joints[chest, 1] -= 0.07  # the humanoid faces -Y
+    body = replace(scene.body, skeleton=Skeleton(rest.names, rest.parents, joints))
+    pose, cameras = scene.poses[0], list(scene.cameras)[::2]
+    views = BodyRenderer(body).render(pose, cameras, Lighting(), np.random.default_rng(0))
+    truth = body.joints(pose)
+    start = truth.copy()
+    axis = (truth[neck] - truth[pelvis]) / np.linalg.norm(truth[neck] - truth[pelvis])
+    start[chest] = truth[pelvis] + axis * ((truth[chest] - truth[pelvis]) @ axis)
+    rays = rim_rays(cameras, [m for _, m in views], truth.mean(axis=0), EDGE)
+    held = tuple(n for n in rest.names if n not in ("chest", "neck"))
+    fitted, _ = fit_body_to_rims(
+        Skeleton(rest.names, rest.parents, start), human_template()[1], *rays, EDGE, held=held
+    )
+    kept = [rest.index(n) for n in held]
+    assert np.array_equal(fitted.positions[kept], start[kept])
+    before = np.linalg.norm(start[chest] - truth[chest])
+    after = np.linalg.norm(fitted.positions[[chest, neck]] - truth[[chest, neck]], axis=1)
+    assert before > 0.065 and after[0] < 0.3 * before and after[1] < 0.02, (before, after)
 
 
 def test_the_distance_of_a_line_to_a_segment():
