@@ -43,6 +43,16 @@ NAMES = tuple(TEMPLATE)
 PARENTS = {name: parent for name, (parent, _, _) in TEMPLATE.items()}
 
 
+def other_side(name: str) -> str:
+    """The joint on the other side (``l_hand`` -> ``r_hand``); a joint of the midline itself."""
+    side, _, part = name.partition("_")
+    return {"l": f"r_{part}", "r": f"l_{part}"}.get(side, name) if part else name
+
+
+# Each joint's index in the mirror image of mvcap's human (left and right exchanged).
+MIRRORED = tuple(NAMES.index(other_side(name)) for name in NAMES)
+
+
 def human_template(height: float = HEIGHT) -> tuple[Skeleton, np.ndarray]:
     """The template skeleton scaled to ``height`` (metres, feet on z = 0) and its ``(B,)``
     bone radii (metres), bones in :attr:`Skeleton.bones` order."""

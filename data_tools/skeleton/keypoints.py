@@ -3,7 +3,8 @@ step's, CAPTURE/keypoints/), triangulated robustly (:mod:`recon.triangulation`: 
 views, confidence weights, distortion, a left/right mirror per view), then mapped onto mvcap's
 human joints (:mod:`data_tools.detect.landmarks`); where few cameras see the subject, each
 bone as long as the keypoints make it over several frames (:func:`lengths_over_frames`), and
-where many do, the hands and ankles (:func:`extremities_over_frames`)."""
+where many do, the hands and ankles (:func:`extremities_over_frames`); where few do, left and
+right as most of those frames read them (:func:`left_right_over_frames`)."""
 
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from data_tools.keypoints.step import detect_keypoints
 from data_tools.keypoints.views import resolved_landmarks, stored_landmarks
 from recon.camera import Camera
 from recon.triangulation import Triangulated, TriangulationOptions, triangulate
-from tracking.human import NAMES, PARENTS, human_template
+from tracking.body_fit import BodyFitOptions, fit_body_to_rims
+from tracking.human import MIRRORED, NAMES, PARENTS, human_template
 from tracking.skeleton import Skeleton
 
 
@@ -43,22 +45,60 @@ def stored_detections(capture: Capture, frames: list[str]) -> Detections:
     return Detections(*found)
 
 
-def lengths_over_frames(
-    skeleton: Skeleton, capture: Capture, frames: list[str], template: Skeleton
-) -> tuple[Skeleton, dict]:
-    """``skeleton`` with each bone as long as the median of its lengths in the keypoints
-    triangulated at ``frames`` (its direction kept), and per bone the frames that measured it
-    and their spread (metres, median absolute deviation). One frame's triangulation from few
-    views is a few centimetres off per joint; the bones of a body do not change."""
+def window_joints(capture: Capture, frames: list[str], template: Skeleton) -> np.ndarray:
+    """``(F, 16, 3)`` the joints (metres) of the keypoints triangulated at each of ``frames``,
+    each view's left and right resolved against the others (:func:`resolved_landmarks`), the
+    spine's joints placed as in ``template``; NaN at a frame without stored keypoints."""
     weights = joint_weights(template)
-    measured = []
-    for frame in frames:
+    joints = np.full((len(frames), len(NAMES), 3), np.nan)
+    for i, frame in enumerate(frames):
         found = resolved_landmarks(capture, frame)
         if found is not None:
-            joints = joints_from_landmarks(found[2].points, weights)
-            bones = skeleton.bones
-            measured.append(np.linalg.norm(joints[bones[:, 1]] - joints[bones[:, 0]], axis=1))
-    lengths = np.array(measured).reshape(-1, len(skeleton.bones))
+            joints[i] = joints_from_landmarks(found[2].points, weights)
+    return joints
+
+
+def left_right_over_frames(
+    start: Skeleton, joints: np.ndarray
+) -> tuple[Skeleton, np.ndarray, dict]:
+    """``start`` (the keypoints' joints at the fitted frame) with left and right exchanged
+    where most of the window's other frames read them the other way, and the window's
+    ``joints (F, 16, 3)`` (the fitted frame first) each read as its predecessor; and the votes.
+
+    Each frame's triangulation takes the left and right that most of its views read, and a
+    detector that sees a person from behind often labels it as if from the front: at a frame
+    where most views see the back, the whole skeleton is mirrored (002_05 at 4 of its 12
+    cameras: 24.6 cm from the true joints as fitted, 2.2 mirrored). The frames are followed
+    one to the next (a subject who turns round is followed); at each the reading nearer the
+    one before is kept, and it counts for the fitted frame's reading or against it."""
+    mirror = np.array(MIRRORED)
+    previous, flips = start.positions, {}
+    aligned = joints.copy()
+    for i, frame in enumerate(joints):
+        seen = np.isfinite(frame).all(axis=1) & np.isfinite(frame[mirror]).all(axis=1)
+        if not seen.any():
+            continue
+        same = np.linalg.norm(frame[seen] - previous[seen], axis=1).mean()
+        other = np.linalg.norm(frame[mirror][seen] - previous[seen], axis=1).mean()
+        flips[i] = bool(other < same)
+        aligned[i] = frame[mirror] if flips[i] else frame
+        previous = np.where(np.isfinite(aligned[i]), aligned[i], previous)
+    against = sum(flip for i, flip in flips.items() if i > 0)
+    votes = {"frames_as_fitted": len(flips) - (0 in flips) - against, "frames_mirrored": against}
+    if against <= votes["frames_as_fitted"]:
+        return start, aligned, votes | {"fitted_frame_mirrored": False}
+    mirrored = Skeleton(start.names, start.parents, start.positions[mirror])
+    return mirrored, aligned[:, mirror], votes | {"fitted_frame_mirrored": True}
+
+
+def lengths_over_frames(skeleton: Skeleton, joints: np.ndarray) -> tuple[Skeleton, dict]:
+    """``skeleton`` with each bone as long as the median of its lengths in the triangulated
+    ``joints (F, 16, 3)`` of several frames (:func:`window_joints`; its direction kept), and
+    per bone the frames that measured it and their spread (metres, median absolute
+    deviation). One frame's triangulation from few views is a few centimetres off per joint;
+    the bones of a body do not change."""
+    bones = skeleton.bones
+    lengths = np.linalg.norm(joints[:, bones[:, 1]] - joints[:, bones[:, 0]], axis=2)
     seen = np.isfinite(lengths)
     median = np.array(
         [
@@ -77,6 +117,36 @@ def lengths_over_frames(
     return skeleton.with_lengths(median), record
 
 
+# The joints between landmarks that the outlines place on a loose hull: the bend of the torso,
+# which a side view's outline shows (on the four-camera suite the template's shares put the
+# chest 3.5-9.5 cm off, the rims 0.2-3.4). Not the pelvis: its rims are the thighs' and the
+# lower torso's, and they moved it 4.6-6.2 cm off on CMU subject 5, where the hips put it 1.
+RIM_JOINTS = ("chest", "neck")
+
+
+def loose_hull_skeleton(
+    start: Skeleton,
+    radii: np.ndarray,
+    rays: tuple[np.ndarray, np.ndarray],
+    edge: float,
+    body: BodyFitOptions,
+    frames: tuple[Capture, list[str]],
+    template: Skeleton,
+) -> tuple[Skeleton, Skeleton, dict]:
+    """The keypoints' skeleton where the hull is too loose to fit it to: ``start`` (the fitted
+    frame's joints) with left and right as the window's ``frames`` (the capture, its frame
+    ids, the fitted one first) read them (:func:`left_right_over_frames`), each bone as long
+    as they make it (:func:`lengths_over_frames`), only :data:`RIM_JOINTS` fitted to the rim
+    ``rays`` (spacing ``edge`` metres) with the capsules' ``radii (B,)``. Returns the start
+    kept, the skeleton and what was measured."""
+    start, joints, sides = left_right_over_frames(start, window_joints(*frames, template))
+    skeleton, lengths = lengths_over_frames(start, joints)
+    held = tuple(n for n in skeleton.names if n not in RIM_JOINTS)
+    skeleton, _ = fit_body_to_rims(skeleton, radii, *rays, edge, body, held=held)
+    record = {"lengths": lengths, "joints": "keypoints", "from_rims": list(RIM_JOINTS)}
+    return start, skeleton, record | {"left_right": sides}
+
+
 # Bones whose body goes on past their joint (a hand past the palm's centre, a foot below the
 # ankle): a capsule fitted to the hull or the rims reaches to the fingertips or the sole, and
 # only the detector knows where the joint is.
@@ -84,13 +154,14 @@ EXTREMITIES = ("l_hand", "r_hand", "l_ankle", "r_ankle")
 
 
 def extremities_over_frames(
-    skeleton: Skeleton, capture: Capture, frames: list[str], template: Skeleton, floor: float
+    skeleton: Skeleton, joints: np.ndarray, floor: float
 ) -> tuple[Skeleton, dict[str, dict[str, float]]]:
     """``skeleton`` (fitted to the hull and rims) with each of :data:`EXTREMITIES` as long as
-    the keypoints make it over ``frames`` (:func:`lengths_over_frames`) where its fitted length
-    is off theirs by more than three standard deviations of their spread and ``floor``
-    (metres, the fit's own resolution); returns it and, per bone changed, both lengths."""
-    measured, record = lengths_over_frames(skeleton, capture, frames, template)
+    the triangulated ``joints (F, 16, 3)`` of several frames make it
+    (:func:`lengths_over_frames`) where its fitted length is off theirs by more than three
+    standard deviations of their spread and ``floor`` (metres, the fit's own resolution);
+    returns it and, per bone changed, both lengths."""
+    measured, record = lengths_over_frames(skeleton, joints)
     lengths = skeleton.lengths.copy()
     changed = {}
     for name in EXTREMITIES:

@@ -22,7 +22,8 @@ from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs, sk
 from data_tools.skeleton.keypoints import (
     KeypointsUnusable,
     extremities_over_frames,
-    lengths_over_frames,
+    loose_hull_skeleton,
+    window_joints,
 )
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
@@ -34,11 +35,6 @@ from tracking.model import mesh_resolution
 from tracking.skeleton import Skeleton
 
 METHODS = ("keypoints", "hull")
-# The joints between landmarks that the outlines place on a loose hull: the bend of the torso,
-# which a side view's outline shows (on the four-camera suite the template's shares put the
-# chest 3.5-9.5 cm off, the rims 0.2-3.4). Not the pelvis: its rims are the thighs' and the
-# lower torso's, and they moved it 4.6-6.2 cm off on CMU subject 5, where the hips put it 1.
-RIM_JOINTS = ("chest", "neck")
 
 
 @dataclass(frozen=True)
@@ -132,20 +128,15 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
     On a loose hull the keypoints method keeps the keypoints' joints, each bone as long as
     they make it over those frames: the rims of a few views moved joints up to 11-14 cm from
     the detector's on both real recordings, and a camera held out sees the detector's
-    (uu, cam2: 5.0 px against 2.3, docs/tracking.md). Only :data:`RIM_JOINTS`, which no
-    landmark marks, are fitted to the rims."""
+    (uu, cam2: 5.0 px against 2.3, docs/tracking.md): :func:`loose_hull_skeleton`."""
     start, start_radii, record = _start(views, mesh, rays, options, frames)
     if options.method == "keypoints":
         ratio = hull_to_body(mesh, start, start_radii)
         if ratio >= LOOSE_HULL:
             template = template_body(options.template)[0]
-            skeleton, lengths = lengths_over_frames(start, *frames, template)
-            held = tuple(n for n in skeleton.names if n not in RIM_JOINTS)
-            skeleton, _ = fit_body_to_rims(
-                skeleton, start_radii, *rays, edge, options.body, held=held
-            )
+            fit = (start_radii, rays, edge, options.body)
+            start, skeleton, kept = loose_hull_skeleton(start, *fit, frames, template)
             checked = {"hull_to_body": round(ratio, 3), "arms_started_again": [], "refined": None}
-            kept = {"lengths": lengths, "joints": "keypoints", "from_rims": list(RIM_JOINTS)}
             return start, skeleton, start_radii, record | checked | kept
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
     body = start_radii * _stature(skeleton) / _stature(start)
@@ -170,7 +161,8 @@ def _extremities(fitted: tuple, frames: tuple, template: Path | None, edge: floa
     human = template_body(template)[0]
     capture, window = frames
     every = window[:: -(-len(window) // EXTREMITY_FRAMES)]
-    skeleton, changed = extremities_over_frames(skeleton, capture, every, human, 2 * edge)
+    joints = window_joints(capture, every, human)
+    skeleton, changed = extremities_over_frames(skeleton, joints, 2 * edge)
     return start, skeleton, radii, record | {"extremities_from_keypoints": changed}
 
 

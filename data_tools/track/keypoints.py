@@ -22,7 +22,7 @@ from data_tools.files.digest import file_digest
 from data_tools.files.keypoints import keypoints_path
 from data_tools.keypoints.views import resolved_landmarks, stored_landmarks
 from data_tools.track.settings import TrackSettings
-from tracking.human import NAMES
+from tracking.human import NAMES, other_side
 from tracking.keypoints import KeypointFrame, KeypointViews, Markers, place_markers
 from tracking.skeleton import Skeleton
 
@@ -112,7 +112,7 @@ def tracked_keypoints(
     first = joints_from_landmarks(first)[columns]
     joints = np.array([skeleton.index(n) for n in TRACKED])
     reach = np.full(len(joints), 0.0 if on_joints else REACH_SHARE * _height(skeleton))
-    twins = [TRACKED.index(_other_side(n)) for n in TRACKED]
+    twins = [TRACKED.index(other_side(n)) for n in TRACKED]
     markers = place_markers(skeleton, joints, first, reach, twins)
     views = KeypointViews(
         np.stack([c.R for c in cameras]),
@@ -121,11 +121,6 @@ def tracked_keypoints(
     )
     names = tuple(c.name for c in cameras)
     return TrackedKeypoints(markers, views, names, detected), ""
-
-
-def _other_side(name: str) -> str:
-    side, _, part = name.partition("_")
-    return {"l": f"r_{part}", "r": f"l_{part}"}.get(side, name) if part else name
 
 
 def _normalised(camera, pixels: np.ndarray) -> np.ndarray:
