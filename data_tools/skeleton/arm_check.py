@@ -3,7 +3,7 @@ elbow that the confident views agree on wrongly, or an arm the hull fit left in 
 corner, is a whole arm off while the rest of the skeleton is right; each arm is started again
 on the hull from the hull fit's arm starts and kept where its body explains the rims better
 (:mod:`data_tools.skeleton.search`). Not on a loose hull, which has room for an arm where
-there is none (:func:`hull_to_body`, :data:`LOOSE_HULL`)."""
+there is none (:func:`hull_looseness`)."""
 
 from __future__ import annotations
 
@@ -31,6 +31,16 @@ from tracking.skeleton import Skeleton
 # against the body); 2.26 on the Pose2Sim demo's 3 views and 2.35 on the uu recording's (its
 # chair inside the masks), where a 1-2 % fall of the residual took wrong arms. Between them.
 LOOSE_HULL = 1.8
+# A hull with more than FAR_SHARE of its vertices farther than FAR_REACH of the skeleton's
+# stature from every bone has parts away from the body, which its volume may not show: where two
+# of few views face each other, the cones of the limbs cross again metres away in thin parts.
+# No part of a body lies that far from its bones, and a start whose arms are wrong leaves
+# little there. Measured: 0.0 % on the CMU windows' and the humanoid's hulls of 12, 8 and 6
+# views; 18 % on 005_12 at 4 of its 12 cameras (0, 120, 180 and 270 degrees: parts 2 m to
+# either side, the volume 1.71 times the body's, which the fit was then pulled onto); 4.8 %
+# around the humanoid's skeleton turned 90 degrees on its 8 views (10.9 % at a fifth).
+FAR_REACH = 0.25
+FAR_SHARE = 0.1
 
 
 def refit_arms(
@@ -81,6 +91,47 @@ def refit_arms(
         joints[index] = final.space.joints(fitted.pose)[index]
     taken = key.removeprefix("detected").removeprefix(", ")
     return Skeleton(skeleton.names, skeleton.parents, joints), taken.split(", ") if taken else []
+
+
+def hull_looseness(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> dict[str, float]:
+    """How loose ``mesh`` (a closed hull, metres) is around the body of ``skeleton``'s bones
+    at ``radii (B,)``: its volume over the body's (:func:`hull_to_body`) and the share of its
+    vertices farther than :data:`FAR_REACH` of its :func:`stature` from every bone."""
+    bones = skeleton.positions[skeleton.bones]
+    nearest = np.min([segment_distance(mesh.vertices, a, b) for a, b in bones], axis=0)
+    away = float((nearest > FAR_REACH * stature(skeleton)).mean())
+    return {
+        "hull_to_body": round(hull_to_body(mesh, skeleton, radii), 3),
+        "hull_away_from_body": round(away, 4),
+    }
+
+
+def is_loose(looseness: dict[str, float]) -> bool:
+    """Whether a hull of :func:`hull_looseness` has room for limbs where there are none."""
+    return (
+        looseness["hull_to_body"] >= LOOSE_HULL
+        or looseness.get("hull_away_from_body", 0.0) > FAR_SHARE
+    )
+
+
+def stature(skeleton: Skeleton) -> float:
+    """The longest path between two joints along the bones, metres: a size that does not
+    change with the pose (a seated person is as long as a standing one)."""
+    n, lengths = skeleton.n_joints, {}
+    for parent, child in skeleton.bones:
+        length = float(np.linalg.norm(skeleton.positions[child] - skeleton.positions[parent]))
+        lengths[(parent, child)] = lengths[(child, parent)] = length
+    longest = 0.0
+    for source in range(n):
+        distance, todo = {source: 0.0}, [source]
+        while todo:
+            joint = todo.pop()
+            for (a, b), length in lengths.items():
+                if a == joint and b not in distance:
+                    distance[b] = distance[a] + length
+                    todo.append(b)
+        longest = max(longest, max(distance.values()))
+    return longest
 
 
 def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:

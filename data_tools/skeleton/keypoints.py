@@ -91,6 +91,12 @@ def left_right_over_frames(
     return mirrored, aligned[:, mirror], votes | {"fitted_frame_mirrored": True}
 
 
+def mirrored_bones(skeleton: Skeleton) -> np.ndarray:
+    """``(B,)`` each bone's index in the mirror image of mvcap's human ``skeleton``."""
+    child = {c: b for b, (_, c) in enumerate(skeleton.bones)}
+    return np.array([child[MIRRORED[c]] for _, c in skeleton.bones])
+
+
 def lengths_over_frames(skeleton: Skeleton, joints: np.ndarray) -> tuple[Skeleton, dict]:
     """``skeleton`` with each bone as long as the median of its lengths in the triangulated
     ``joints (F, 16, 3)`` of several frames (:func:`window_joints`; its direction kept), and
@@ -171,6 +177,35 @@ def extremities_over_frames(
             lengths[bone] = detected
             changed[name] = {"fitted_m": round(fitted, 4), "keypoints_m": round(detected, 4)}
     return skeleton.with_lengths(lengths), changed
+
+
+# Frames whose keypoints check a tight hull's fit: each costs a triangulation (3 s at 12
+# views), and ten give their spread.
+EXTREMITY_FRAMES = 10
+
+
+def tight_hull_keypoints(
+    skeleton: Skeleton,
+    radii: np.ndarray,
+    capture: Capture,
+    window: list[str],
+    template: Skeleton,
+    floor: float,
+) -> tuple[Skeleton, np.ndarray, dict]:
+    """A skeleton fitted on a tight hull (metres, its capsules' ``radii (B,)``) with left and
+    right as most of the keypoints of the ``window``'s frames read them (the fitted one
+    first; at most :data:`EXTREMITY_FRAMES` of them, spread: :func:`left_right_over_frames`)
+    and the hands and ankles where they put them (:func:`extremities_over_frames`, ``floor``
+    metres): a capsule fitted to a hand's hull reaches to the fingertips, 8 cm past the joint
+    on a body with hands. Returns them and what was measured."""
+    every = window[:: -(-len(window) // EXTREMITY_FRAMES)]
+    skeleton, joints, sides = left_right_over_frames(
+        skeleton, window_joints(capture, every, template)
+    )
+    if sides["fitted_frame_mirrored"]:
+        radii = radii[mirrored_bones(skeleton)]
+    skeleton, changed = extremities_over_frames(skeleton, joints, floor)
+    return skeleton, radii, {"extremities_from_keypoints": changed, "left_right": sides}
 
 
 class KeypointsUnusable(CaptureError):

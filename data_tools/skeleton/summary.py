@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from data_tools.skeleton.arm_check import LOOSE_HULL
+from data_tools.skeleton.arm_check import is_loose
 
 
 def skeleton_line(capture: Path, record: dict) -> str:
@@ -50,7 +50,7 @@ def _found(record: dict) -> str:
         )
     if record["arms_started_again"]:
         return f"{said}, arms started again on the hull ({', '.join(record['arms_started_again'])})"
-    if record["hull_to_body"] >= LOOSE_HULL:
+    if is_loose(record):
         return f"{said}, {_loose(record)}"
     return said
 
@@ -64,10 +64,12 @@ def _loose(record: dict) -> str:
         unchecked = "the arms were not checked on the hull and are the detector's"
     else:
         unchecked = "the fit was not refined on the hull"
+    away = record.get("hull_away_from_body", 0.0)
+    parts = f", {100 * away:.0f} % of its surface away from the body" if away > 0.01 else ""
     return (
-        f"{unchecked}: the hull is {record['hull_to_body']:.1f} times the body's volume, too "
-        "loose to tell a limb from the room around it (few cameras, or masks wider than the "
-        "body); check the limbs in skeleton.png, and score the track in a camera left out "
+        f"{unchecked}: the hull is {record['hull_to_body']:.1f} times the body's volume{parts}, "
+        "too loose to tell a limb from the room around it (few cameras, or masks wider than "
+        "the body); check the limbs in skeleton.png, and score the track in a camera left out "
         "(--exclude, then `mvcap eval OUT --keypoints`)"
     )
 

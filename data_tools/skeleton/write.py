@@ -14,16 +14,15 @@ from data_tools.errors import CaptureError
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import read_skeleton, write_skeleton
-from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
+from data_tools.skeleton.arm_check import hull_looseness, is_loose, refit_arms, stature
 from data_tools.skeleton.compare import preferred
 from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
 from data_tools.skeleton.inputs import FIT_RECORD, changed_since, fit_inputs, skeleton_digest
 from data_tools.skeleton.keypoints import (
     KeypointsUnusable,
-    extremities_over_frames,
     loose_hull_skeleton,
-    window_joints,
+    tight_hull_keypoints,
 )
 from data_tools.skeleton.overlay import overlay_mosaic
 from data_tools.skeleton.refine import refined
@@ -55,7 +54,8 @@ class SkeletonOptions:
     length_frames: on a loose hull (few cameras) the keypoints method makes each bone as long
         as the median of its lengths in the keypoints of this many frames from the fitted one
         (default 30, a second at 30 frames per second), instead of fitting the rims; on a
-        tight one the hands and ankles, from up to :data:`EXTREMITY_FRAMES` of them.
+        tight one left and right and the hands and ankles, from up to ten of them
+        (:data:`~data_tools.skeleton.keypoints.EXTREMITY_FRAMES`).
     """
 
     method: str = "keypoints"
@@ -131,52 +131,40 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
     (uu, cam2: 5.0 px against 2.3, docs/tracking.md): :func:`loose_hull_skeleton`."""
     start, start_radii, record = _start(views, mesh, rays, options, frames)
     if options.method == "keypoints":
-        ratio = hull_to_body(mesh, start, start_radii)
-        if ratio >= LOOSE_HULL:
+        looseness = hull_looseness(mesh, start, start_radii)
+        if is_loose(looseness):
             template = template_body(options.template)[0]
             fit = (start_radii, rays, edge, options.body)
             start, skeleton, kept = loose_hull_skeleton(start, *fit, frames, template)
-            checked = {"hull_to_body": round(ratio, 3), "arms_started_again": [], "refined": None}
+            checked = looseness | {"arms_started_again": [], "refined": None}
             return start, skeleton, start_radii, record | checked | kept
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
-    body = start_radii * _stature(skeleton) / _stature(start)
+    body = start_radii * stature(skeleton) / stature(start)
     skeleton, radii, checked = _checked_on_hull(
         skeleton, radii, body, mesh, edge, views, rays, options
     )
     return start, skeleton, radii, record | checked
 
 
-# Frames whose keypoints measure the hands and ankles: each costs a triangulation (3 s at 12
-# views), and ten give their spread.
-EXTREMITY_FRAMES = 10
-
-
 def _extremities(fitted: tuple, frames: tuple, template: Path | None, edge: float) -> tuple:
-    """A tight hull's fit (start, skeleton, radii, record) with the hands and ankles where
-    the keypoints of ``frames`` (the capture, the window's frames; at most
-    :data:`EXTREMITY_FRAMES` of them, spread) put them (:func:`extremities_over_frames`): a
-    capsule fitted to a hand's hull reaches to the fingertips, 8 cm past the joint on a body
-    with hands."""
+    """A tight hull's fit (start, skeleton, radii, record) checked against the keypoints of
+    ``frames`` (the capture, the window's frames): :func:`tight_hull_keypoints`."""
     start, skeleton, radii, record = fitted
     human = template_body(template)[0]
-    capture, window = frames
-    every = window[:: -(-len(window) // EXTREMITY_FRAMES)]
-    joints = window_joints(capture, every, human)
-    skeleton, changed = extremities_over_frames(skeleton, joints, 2 * edge)
-    return start, skeleton, radii, record | {"extremities_from_keypoints": changed}
+    skeleton, radii, checked = tight_hull_keypoints(skeleton, radii, *frames, human, 2 * edge)
+    return start, skeleton, radii, record | checked
 
 
 def _checked_on_hull(skeleton, radii, body_radii, mesh, edge, views, rays, options):
     """The skeleton fitted to the rims, its pose and proportions then found again on the
     hull in turn (:func:`refined`), and a human one's arms started again on the hull
     (:func:`refit_arms`; where one moved, fitted to the rims and refined again); none of it
-    on a loose hull (more than :data:`LOOSE_HULL` times the body's volume, its capsules at
-    ``body_radii``: the template's, at the skeleton's stature), which has room for limbs where
-    there are none (``edge``: the hull's, metres). Returns its joints, radii and what was
+    on a loose hull (:func:`is_loose`, around the body's capsules at ``body_radii``: the
+    template's, at the skeleton's stature), which has room for limbs where there are none
+    (``edge``: the hull's, metres). Returns its joints, radii and what was
     done."""
-    ratio = hull_to_body(mesh, skeleton, body_radii)
-    record = {"hull_to_body": round(ratio, 3), "arms_started_again": []}
-    if ratio >= LOOSE_HULL:
+    record = hull_looseness(mesh, skeleton, body_radii) | {"arms_started_again": []}
+    if is_loose(record):
         return skeleton, radii, record | {"refined": None}
     up = up_direction(mesh, views.cameras, options.hull.up)
     result = refined(skeleton, radii, mesh, up, rays, edge, options.body)
@@ -211,7 +199,7 @@ def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions,
         skeleton, result = keypoint_skeleton(
             views.cameras, detections, template=template, masks=views.masks
         )
-        radii = radii * _stature(skeleton) / _stature(template)
+        radii = radii * stature(skeleton) / stature(template)
         errors = np.where(result.inliers, result.errors, np.nan)
         return (
             skeleton,
@@ -228,7 +216,7 @@ def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions,
         )
     up = up_direction(mesh, views.cameras, options.hull.up)
     fit = fit_template(template, radii, mesh, up, options.hull, rays)
-    scale = _stature(fit.skeleton) / max(_stature(template), 1e-9)
+    scale = stature(fit.skeleton) / max(stature(template), 1e-9)
     return (
         fit.skeleton,
         radii * scale,
@@ -253,32 +241,12 @@ def template_body(path: Path | None) -> tuple[Skeleton, np.ndarray]:
     if not _is_human(template):
         return template, template_radii(template)
     human, radii = human_template()
-    return template, radii * _stature(template) / _stature(human)
+    return template, radii * stature(template) / stature(human)
 
 
 def _is_human(skeleton: Skeleton) -> bool:
     human, _ = human_template()
     return list(skeleton.names) == list(NAMES) and list(skeleton.parents) == list(human.parents)
-
-
-def _stature(skeleton: Skeleton) -> float:
-    """The longest path between two joints along the bones, metres: a size that does not
-    change with the pose (a seated person is as long as a standing one)."""
-    n, lengths = skeleton.n_joints, {}
-    for parent, child in skeleton.bones:
-        length = float(np.linalg.norm(skeleton.positions[child] - skeleton.positions[parent]))
-        lengths[(parent, child)] = lengths[(child, parent)] = length
-    longest = 0.0
-    for source in range(n):
-        distance, todo = {source: 0.0}, [source]
-        while todo:
-            joint = todo.pop()
-            for (a, b), length in lengths.items():
-                if a == joint and b not in distance:
-                    distance[b] = distance[a] + length
-                    todo.append(b)
-        longest = max(longest, max(distance.values()))
-    return longest
 
 
 def _moves(a: Skeleton, b: Skeleton) -> dict[str, float]:

@@ -21,7 +21,13 @@ from data_tools.detect.mediapipe_models import (
     unturned,
 )
 from data_tools.errors import CaptureError
-from data_tools.skeleton.arm_check import LOOSE_HULL, hull_to_body, refit_arms
+from data_tools.skeleton.arm_check import (
+    LOOSE_HULL,
+    hull_looseness,
+    hull_to_body,
+    is_loose,
+    refit_arms,
+)
 from data_tools.skeleton.hull_fit import fit_template
 from data_tools.skeleton.refine import ROUNDS, refined
 from data_tools.skeleton.rims import rim_rays
@@ -284,6 +290,29 @@ def test_a_hull_from_loose_masks_is_told_from_a_tight_one(seen):
         for m in (masks, loose)
     )
     assert 1.0 < tight_ratio < 1.25 and loose_ratio > 2 * LOOSE_HULL  # measured 1.11, 4.91
+
+
+def test_thin_parts_metres_from_the_body_make_a_hull_loose(seen):
+    """Two views facing each other leave the cones of the limbs crossing again metres away,
+    in parts too thin to count in the volume: a tight hull with two thin slabs 2 m to either
+    side (a fifth of its vertices between them) stays under ``LOOSE_HULL`` by volume and is
+    loose by the share of its surface away from the body."""
+    import open3d as o3d
+
+    truth, cameras, masks = seen
+    _, radii = human_template()
+    hull = visual_hull(cameras, masks, HullOptions()).mesh
+    slab = o3d.geometry.TriangleMesh.create_box(0.01, 0.3, 1.2).subdivide_midpoint(3)
+    slab_vertices = np.asarray(slab.vertices) - [0.005, 0.15, 0.0]
+    vertices, faces = [hull.vertices], [hull.faces]
+    for side in (-2.0, 2.0):
+        faces.append(np.asarray(slab.triangles) + sum(len(v) for v in vertices))
+        vertices.append(slab_vertices + [side + truth.positions[0, 0], truth.positions[0, 1], 0])
+    phantom = Mesh(np.vstack(vertices), np.vstack(faces))
+    assert not is_loose(hull_looseness(hull, truth, radii))
+    looseness = hull_looseness(phantom, truth, radii)
+    assert looseness["hull_to_body"] < LOOSE_HULL and looseness["hull_away_from_body"] > 0.15
+    assert is_loose(looseness), looseness
 
 
 def test_the_hull_to_body_ratio_holds_on_a_coarser_grid(seen, monkeypatch):

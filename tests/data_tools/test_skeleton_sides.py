@@ -37,9 +37,9 @@ LANDMARKS |= {18: "r_hand", 20: "r_hand", 23: "l_hip", 24: "r_hip", 25: "l_knee"
 LANDMARKS |= {26: "r_knee", 27: "l_ankle", 28: "r_ankle"}
 
 
-def humanoid(root, frames: str) -> None:
-    """The humanoid's ``frames`` in 4 cameras at 320x240, without its skeleton.json."""
-    args = ["synth", "humanoid", str(root), "--frames", frames, "--cameras", "4"]
+def humanoid(root, frames: str, cameras: int = 4) -> None:
+    """The humanoid's ``frames`` in ``cameras`` cameras at 320x240, without skeleton.json."""
+    args = ["synth", "humanoid", str(root), "--frames", frames, "--cameras", str(cameras)]
     assert main([*args, "--resolution", "320x240", "--quiet"]) == 0
     (root / "skeleton.json").unlink()
 
@@ -102,6 +102,20 @@ def test_a_fitted_frame_most_views_read_mirrored_is_put_right_by_the_others(tmp_
         "frames_mirrored": 5,
         "fitted_frame_mirrored": True,
     }
+    error = fitted_errors(root, "000000")
+    assert error.mean() < 0.015 and error.max() < 0.04, error.round(3)
+
+
+def test_on_a_tight_hull_too_the_frames_after_put_left_and_right_back(tmp_path):
+    """Eight views, a tight hull (the fit refined on it, the arms checked, the hull method
+    compared), five of them read mirrored at the fitted frame: the frames after it, read
+    right, exchange the fitted skeleton's left and right (its radii with them)."""
+    root = tmp_path / "cap"
+    humanoid(root, "0:4", cameras=8)
+    store_detections(root, {"000000": [0, 1, 2, 3, 4]})
+    assert main(["skeleton", str(root)]) == 0
+    record = json.loads((root / "skeleton_fit.json").read_text())
+    assert record["refined"] is not None and record["left_right"]["fitted_frame_mirrored"]
     error = fitted_errors(root, "000000")
     assert error.mean() < 0.015 and error.max() < 0.04, error.round(3)
 
