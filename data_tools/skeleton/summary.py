@@ -16,13 +16,26 @@ def skeleton_line(capture: Path, record: dict) -> str:
         f"{len(record['cameras'])} cameras{_found(record)}, {_moved(record)}; picture "
         f"{capture / 'skeleton.png'}"
     )
-    return "; ".join([line, *_instead(record), *_left_out(record), *_off_image(record)])
+    notes = [*_instead(record), *_sides(record), *_left_out(record), *_off_image(record)]
+    return "; ".join([line, *notes])
 
 
 def _instead(record: dict) -> list[str]:
     """Why the hull method fitted a skeleton the keypoints method was asked for."""
     why = record.get("keypoints_not_used")
     return [f"the hull method fitted it, not the keypoints: {why}"] if why else []
+
+
+def _sides(record: dict) -> list[str]:
+    """That left and right were exchanged because the frames after the fitted one said so."""
+    votes = record.get("left_right", {})
+    if not votes.get("fitted_frame_mirrored"):
+        return []
+    frames = votes["frames_mirrored"] + votes["frames_as_fitted"]
+    return [
+        f"left and right exchanged: most of the fitted frame's views read them mirrored, "
+        f"{votes['frames_mirrored']} of the {frames} frames after it the other way"
+    ]
 
 
 def _moved(record: dict) -> str:

@@ -87,15 +87,18 @@ def test_the_written_skeleton_has_the_subjects_left_on_its_left(tmp_path):
     assert error.mean() < 0.015 and error.max() < 0.04, error.round(3)
 
 
-def test_a_fitted_frame_most_views_read_mirrored_is_put_right_by_the_others(tmp_path):
+def test_a_fitted_frame_most_views_read_mirrored_is_put_right_by_the_others(tmp_path, capsys):
     """Three of the four views read left for right at the fitted frame (from behind, a
     detector takes a person as facing it): that frame's own triangulation mirrors the whole
-    skeleton; the five frames after it, read right, put it back, and skeleton_fit.json says
-    so."""
+    skeleton; the five frames after it, read right, put it back, and the line and
+    skeleton_fit.json say so."""
     root = tmp_path / "cap"
     humanoid(root, "0:6")
     store_detections(root, {"000000": [1, 2, 3]})
     assert main(["skeleton", str(root)]) == 0
+    line = capsys.readouterr().out
+    assert "left and right exchanged: most of the fitted frame's views read them mirrored, " in line
+    assert "5 of the 5 frames after it the other way" in line
     record = json.loads((root / "skeleton_fit.json").read_text())
     assert record["left_right"] == {
         "frames_as_fitted": 0,
