@@ -19,7 +19,7 @@ from data_tools.skeleton.search import (
 )
 from data_tools.skeleton.starts import PosedBody, torso_frame
 from recon.mesh import Mesh
-from tracking.capsules import segment_distance
+from tracking.capsules import segment_distance, segment_distances
 from tracking.model import mesh_resolution
 from tracking.observation import Observation
 from tracking.skeleton import Skeleton
@@ -97,8 +97,7 @@ def hull_looseness(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> dict[st
     """How loose ``mesh`` (a closed hull, metres) is around the body of ``skeleton``'s bones
     at ``radii (B,)``: its volume over the body's (:func:`hull_to_body`) and the share of its
     vertices farther than :data:`FAR_REACH` of its :func:`stature` from every bone."""
-    bones = skeleton.positions[skeleton.bones]
-    nearest = np.min([segment_distance(mesh.vertices, a, b) for a, b in bones], axis=0)
+    nearest = segment_distances(mesh.vertices, skeleton.positions[skeleton.bones]).min(axis=1)
     away = float((nearest > FAR_REACH * stature(skeleton)).mean())
     return {
         "hull_to_body": round(hull_to_body(mesh, skeleton, radii), 3),

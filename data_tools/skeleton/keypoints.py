@@ -83,9 +83,9 @@ def left_right_over_frames(
         flips[i] = bool(other < same)
         aligned[i] = frame[mirror] if flips[i] else frame
         previous = np.where(np.isfinite(aligned[i]), aligned[i], previous)
-    against = sum(flip for i, flip in flips.items() if i > 0)
-    votes = {"frames_as_fitted": len(flips) - (0 in flips) - against, "frames_mirrored": against}
-    if against <= votes["frames_as_fitted"]:
+    others = [flip for i, flip in flips.items() if i > 0]
+    votes = {"frames_as_fitted": others.count(False), "frames_mirrored": others.count(True)}
+    if votes["frames_mirrored"] <= votes["frames_as_fitted"]:
         return start, aligned, votes | {"fitted_frame_mirrored": False}
     mirrored = Skeleton(start.names, start.parents, start.positions[mirror])
     return mirrored, aligned[:, mirror], votes | {"fitted_frame_mirrored": True}
