@@ -113,7 +113,7 @@ def build_model(
         return _assembled(skeleton, vertices, unit, faces, labels, edge, None, informative)
     if not informative:
         trusted[:] = True
-    body = fit_body(skeleton, vertices, distances, trusted)
+    body = fit_body(skeleton, vertices, distances, trusted, options.apart_radii)
     labels = body.labels(distances)
     margin = options.contact_edges * edge + options.apart_radii * body.radii[labels]
     surroundings = apart(body, distances, labels, margin)

@@ -55,6 +55,29 @@ class Skeleton:
         bones = self.bones
         return np.linalg.norm(self.positions[bones[:, 1]] - self.positions[bones[:, 0]], axis=1)
 
+    @property
+    def stature(self) -> float:
+        """The longest path between two joints along the bones, metres: a size that does not
+        change with the pose (a seated person is as long as a standing one)."""
+        neighbours = {j: [] for j in range(self.n_joints)}
+        for (parent, child), length in zip(self.bones, self.lengths):
+            neighbours[parent].append((child, float(length)))
+            neighbours[child].append((parent, float(length)))
+
+        def farthest(source: int) -> tuple[int, float]:
+            distance, todo = {source: 0.0}, [source]
+            while todo:
+                joint = todo.pop()
+                for other, length in neighbours[joint]:
+                    if other not in distance:
+                        distance[other] = distance[joint] + length
+                        todo.append(other)
+            end = max(distance, key=distance.get)
+            return end, distance[end]
+
+        # In a tree the joint farthest from any joint ends a longest path.
+        return farthest(farthest(0)[0])[1]
+
     def with_lengths(self, lengths: np.ndarray) -> Skeleton:
         """The skeleton with each bone ``(B,)`` metres long, along its own direction (the root
         stays, each joint is moved with its parent)."""

@@ -25,6 +25,11 @@ _MIN_RADIUS_SHARE = 0.1  # of its length: a bone no vertex of the mesh measures
 _START_QUANTILE = 10  # percent
 _REFITS = 2
 _OUTSIDE_EDGES = 0.25  # how far a capsule may reach out of the mesh: its sampling, not the body
+# No surface of a body lies farther than this share of its stature from every bone (a torso's
+# radius is about a tenth); a reconstruction's vertex that does is the phantom volume of few
+# views (78 % of the first mesh of a CMU window seen by 4 of its 12 cameras lies there, 0 % of
+# one seen by 6 or 12: between 20 cm and the quarter stature there is almost nothing).
+FAR_REACH = 0.25
 
 
 @dataclass(frozen=True)
@@ -47,7 +52,8 @@ class TemplateOptions:
             floor): left out of the model, and kept as the surroundings, whose points later
             frames do not fit to. One radius outside is twice the radius from the bone's
             axis, where no body surface is (the fitted radius is the median distance of the
-            bone's own surface); the edges add the reconstruction's own noise.
+            bone's own surface); the edges add the reconstruction's own noise. The same many
+            radii bound the vertices that measure a capsule's radius (:func:`fit_body`).
         informative_share: the mesh's ZNCC is used only when at least this share of its
             vertices reach ``min_zncc``. Below it the photo-consistency says nothing about
             this capture (few cameras, wide baselines: 17-26 % on the real 4-camera
@@ -106,8 +112,18 @@ def joined_bones(skeleton: Skeleton) -> np.ndarray:
     return (bones[:, None, :, None] == bones[None, :, None, :]).any(axis=(2, 3))
 
 
+def away_from_body(skeleton: Skeleton, distances: np.ndarray) -> np.ndarray:
+    """``(N,) bool``: points farther than :data:`FAR_REACH` of the skeleton's stature from
+    every bone, given their ``(N, B)`` distances (metres) to the bone segments."""
+    return distances.min(axis=1) > FAR_REACH * skeleton.stature
+
+
 def fit_body(
-    skeleton: Skeleton, vertices: np.ndarray, distances: np.ndarray, trusted: np.ndarray
+    skeleton: Skeleton,
+    vertices: np.ndarray,
+    distances: np.ndarray,
+    trusted: np.ndarray,
+    reach: float = 1.0,
 ) -> FittedBody:
     """Capsule radii measured on a mesh.
 
@@ -117,9 +133,12 @@ def fit_body(
     they start from a low quantile of the distances of the vertices nearest to each segment
     (a short bone inside a fat part, a clavicle in the torso, has the torso's surface nearest
     to its segment, but none of it nearer than its own radius), and are measured again twice
-    on the labels they give. A bone that no trusted vertex measures is measured on all of
-    them (a reconstruction holds the body: at worst its capsule is too fat, and
-    :func:`filled_surface` keeps it inside the mesh).
+    on the labels they give, each time by the vertices within ``reach`` radii outside the
+    capsule they lie on. A bone that no trusted vertex measures is measured on all of them (a
+    reconstruction holds the body: at worst its capsule is too fat, and
+    :func:`filled_surface` keeps it inside the mesh). Vertices away from the body
+    (:func:`away_from_body`) measure nothing: with four views they are most of the mesh, and
+    the capsule nearest to them grew to a metre and took the whole mesh as its part.
 
     Args:
         vertices: ``(N, 3)`` the mesh's vertices, metres.
@@ -128,14 +147,17 @@ def fit_body(
     """
     segments = skeleton.positions[skeleton.bones]
     inside = np.stack([_inside_span(vertices, a, c) for a, c in segments], axis=1)
+    inside &= ~away_from_body(skeleton, distances)[:, None]
     measured = (inside & trusted[:, None]).any(axis=0)
     inside[:, measured] &= trusted[:, None]
     nearest = np.argmin(distances, axis=1)
     lengths = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1)
     radii = _per_bone(distances, inside, nearest, lengths, _START_QUANTILE)
     for _ in range(_REFITS):
-        body = FittedBody(segments, radii, joined_bones(skeleton))
-        radii = _per_bone(distances, inside, body.labels(distances), lengths, 50)
+        labels = FittedBody(segments, radii, joined_bones(skeleton)).labels(distances)
+        own = distances[np.arange(len(labels)), labels]
+        within = own <= (1 + reach) * radii[labels]
+        radii = _per_bone(distances, inside & within[:, None], labels, lengths, 50)
     return FittedBody(segments, radii, joined_bones(skeleton))
 
 

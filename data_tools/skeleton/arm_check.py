@@ -23,6 +23,7 @@ from tracking.capsules import segment_distance, segment_distances
 from tracking.model import mesh_resolution
 from tracking.observation import Observation
 from tracking.skeleton import Skeleton
+from tracking.template import away_from_body
 
 # A hull this many times the body's volume holds room for an arm where there is none: the
 # hull and the outlines no longer tell the right arm from a wrong one. Measured (the body's
@@ -31,15 +32,14 @@ from tracking.skeleton import Skeleton
 # against the body); 2.26 on the Pose2Sim demo's 3 views and 2.35 on the uu recording's (its
 # chair inside the masks), where a 1-2 % fall of the residual took wrong arms. Between them.
 LOOSE_HULL = 1.8
-# A hull with more than FAR_SHARE of its vertices farther than FAR_REACH of the skeleton's
-# stature from every bone has parts away from the body, which its volume may not show: where two
-# of few views face each other, the cones of the limbs cross again metres away in thin parts.
-# No part of a body lies that far from its bones, and a start whose arms are wrong leaves
-# little there. Measured: 0.0 % on the CMU windows' and the humanoid's hulls of 12, 8 and 6
-# views; 18 % on 005_12 at 4 of its 12 cameras (0, 120, 180 and 270 degrees: parts 2 m to
-# either side, the volume 1.71 times the body's, which the fit was then pulled onto); 4.8 %
-# around the humanoid's skeleton turned 90 degrees on its 8 views (10.9 % at a fifth).
-FAR_REACH = 0.25
+# A hull with more than FAR_SHARE of its vertices away from the body (farther than
+# tracking.template.FAR_REACH of the stature from every bone) has parts its volume may not
+# show: where two of few views face each other, the cones of the limbs cross again metres away
+# in thin parts. A start whose arms are wrong leaves little there. Measured: 0.0 % on the CMU
+# windows' and the humanoid's hulls of 12, 8 and 6 views; 18 % on 005_12 at 4 of its 12
+# cameras (0, 120, 180 and 270 degrees: parts 2 m to either side, the volume 1.71 times the
+# body's, which the fit was then pulled onto); 4.8 % around the humanoid's skeleton turned 90
+# degrees on its 8 views (10.9 % at a fifth).
 FAR_SHARE = 0.1
 
 
@@ -96,9 +96,9 @@ def refit_arms(
 def hull_looseness(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> dict[str, float]:
     """How loose ``mesh`` (a closed hull, metres) is around the body of ``skeleton``'s bones
     at ``radii (B,)``: its volume over the body's (:func:`hull_to_body`) and the share of its
-    vertices farther than :data:`FAR_REACH` of its :func:`stature` from every bone."""
-    nearest = segment_distances(mesh.vertices, skeleton.positions[skeleton.bones]).min(axis=1)
-    away = float((nearest > FAR_REACH * stature(skeleton)).mean())
+    vertices away from the body (:func:`tracking.template.away_from_body`)."""
+    distances = segment_distances(mesh.vertices, skeleton.positions[skeleton.bones])
+    away = float(away_from_body(skeleton, distances).mean())
     return {
         "hull_to_body": round(hull_to_body(mesh, skeleton, radii), 3),
         "hull_away_from_body": round(away, 4),
@@ -111,26 +111,6 @@ def is_loose(looseness: dict[str, float]) -> bool:
         looseness["hull_to_body"] >= LOOSE_HULL
         or looseness.get("hull_away_from_body", 0.0) > FAR_SHARE
     )
-
-
-def stature(skeleton: Skeleton) -> float:
-    """The longest path between two joints along the bones, metres: a size that does not
-    change with the pose (a seated person is as long as a standing one)."""
-    n, lengths = skeleton.n_joints, {}
-    for parent, child in skeleton.bones:
-        length = float(np.linalg.norm(skeleton.positions[child] - skeleton.positions[parent]))
-        lengths[(parent, child)] = lengths[(child, parent)] = length
-    longest = 0.0
-    for source in range(n):
-        distance, todo = {source: 0.0}, [source]
-        while todo:
-            joint = todo.pop()
-            for (a, b), length in lengths.items():
-                if a == joint and b not in distance:
-                    distance[b] = distance[a] + length
-                    todo.append(b)
-        longest = max(longest, max(distance.values()))
-    return longest
 
 
 def hull_to_body(mesh: Mesh, skeleton: Skeleton, radii: np.ndarray) -> float:

@@ -14,7 +14,7 @@ from data_tools.errors import CaptureError
 from data_tools.files.images import write_image
 from data_tools.files.jsonio import write_json
 from data_tools.files.skeleton import read_skeleton, write_skeleton
-from data_tools.skeleton.arm_check import hull_looseness, is_loose, refit_arms, stature
+from data_tools.skeleton.arm_check import hull_looseness, is_loose, refit_arms
 from data_tools.skeleton.compare import preferred
 from data_tools.skeleton.frame import FrameViews, fit_views, frame_hull, frame_views
 from data_tools.skeleton.hull_fit import HullFitOptions, fit_template, template_radii, up_direction
@@ -139,7 +139,7 @@ def _fitted(views, mesh: Mesh, edge: float, rays: tuple, options: SkeletonOption
             checked = looseness | {"arms_started_again": [], "refined": None}
             return start, skeleton, start_radii, record | checked | kept
     skeleton, radii = fit_body_to_rims(start, start_radii, *rays, edge, options.body)
-    body = start_radii * stature(skeleton) / stature(start)
+    body = start_radii * skeleton.stature / start.stature
     skeleton, radii, checked = _checked_on_hull(
         skeleton, radii, body, mesh, edge, views, rays, options
     )
@@ -199,7 +199,7 @@ def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions,
         skeleton, result = keypoint_skeleton(
             views.cameras, detections, template=template, masks=views.masks
         )
-        radii = radii * stature(skeleton) / stature(template)
+        radii = radii * skeleton.stature / template.stature
         errors = np.where(result.inliers, result.errors, np.nan)
         return (
             skeleton,
@@ -216,7 +216,7 @@ def _start(views: FrameViews, mesh: Mesh, rays: tuple, options: SkeletonOptions,
         )
     up = up_direction(mesh, views.cameras, options.hull.up)
     fit = fit_template(template, radii, mesh, up, options.hull, rays)
-    scale = stature(fit.skeleton) / max(stature(template), 1e-9)
+    scale = fit.skeleton.stature / max(template.stature, 1e-9)
     return (
         fit.skeleton,
         radii * scale,
@@ -241,7 +241,7 @@ def template_body(path: Path | None) -> tuple[Skeleton, np.ndarray]:
     if not _is_human(template):
         return template, template_radii(template)
     human, radii = human_template()
-    return template, radii * stature(template) / stature(human)
+    return template, radii * template.stature / human.stature
 
 
 def _is_human(skeleton: Skeleton) -> bool:

@@ -46,3 +46,12 @@ def test_forward_kinematics_of_a_bent_chain():
     R, t = bone_transforms(CHAIN, np.array([0.0, 0, 1]), world)
     rest_children = CHAIN.positions[CHAIN.bones[:, 1]]
     np.testing.assert_allclose(np.einsum("bij,bj->bi", R, rest_children) + t, posed[1:], atol=1e-12)
+
+
+def test_stature_is_the_longest_path_along_the_bones_whatever_the_pose():
+    """Three arms of 1, 2 and 3 m from the root: 5 m, between the two longest arms' ends (not
+    from the root, nor from joint 0), the same with the arms folded back onto each other."""
+    parents = [-1, 0, 0, 0]
+    spread = Skeleton(("a", "b", "c", "d"), parents, [[0, 0, 0], [1, 0, 0], [0, 2, 0], [0, 0, 3]])
+    folded = Skeleton(("a", "b", "c", "d"), parents, [[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]])
+    assert spread.stature == pytest.approx(5.0) and folded.stature == pytest.approx(5.0)

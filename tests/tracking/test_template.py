@@ -46,6 +46,28 @@ def test_radii_are_measured_also_for_bones_inside_the_torso(human, t):
     np.testing.assert_allclose(body.radii, human.body.radii, atol=0.004)
 
 
+def test_phantom_volume_metres_from_the_body_measures_no_radius(human):
+    """Four views leave sheets of phantom volume about a metre in front of and behind the body
+    (78 % of the first mesh of a CMU window seen by four cameras): they measure no capsule and
+    are left out of the model, whose parts stay the body's. Before, the forearm's capsule
+    nearest to them grew to a metre and took the whole mesh as its part."""
+    skeleton, mesh = frame(human, 0)
+    rng = np.random.default_rng(3)
+    n = 3 * mesh.n_vertices
+    sheets = np.column_stack(
+        [rng.uniform(-0.7, 0.7, n), rng.choice([-1, 1], n) * rng.uniform(0.8, 1.2, n)]
+    )
+    phantom = np.column_stack([sheets, rng.uniform(0.1, 1.6, n)])
+    vertices = np.vstack([mesh.vertices, phantom])
+    normals = np.vstack([mesh.normals, np.tile([0.0, 1.0, 0.0], (n, 1))])
+    distances = segment_distances(vertices, skeleton.positions[skeleton.bones])
+    body = fit_body(skeleton, vertices, distances, np.ones(len(vertices), bool))
+    np.testing.assert_allclose(body.radii, human.body.radii, atol=0.004)
+    model = build_model(skeleton, vertices, normals, mesh.faces)
+    assert not (cKDTree(phantom).query(model.vertices)[0] < 1e-9).any()
+    assert np.mean(model.parts != true_parts(mesh, model.vertices)) < 0.03
+
+
 def test_labels_follow_the_capsule_surface_not_the_nearest_segment(human):
     skeleton, mesh = frame(human, 0)
     fitted = build_model(skeleton, mesh.vertices, mesh.normals, mesh.faces)
