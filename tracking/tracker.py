@@ -32,7 +32,7 @@ from tracking.solver import ConvergenceCriteria, FitResult, LMOptions, fit
 from tracking.template import TemplateOptions
 from tracking.terms.base import Term
 from tracking.terms.data import METRICS, DataTerm, DataWeights
-from tracking.terms.keypoints import Balance, KeypointOptions, KeypointTerm, unmarked_weights
+from tracking.terms.keypoints import Balance, KeypointOptions, KeypointTerm
 from tracking.timing import Timings
 from tracking.weights.contact import ContactOptions, ContactWeights
 from tracking.weights.reliability import ReliabilityOptions
@@ -423,9 +423,7 @@ class Tracker:
         start: Pose,
     ) -> list[Term]:
         """The terms to minimise for one frame at one level from ``start``: the data term
-        (Eq. 4) first, then the keypoint term where there are keypoints (and with them the
-        surface of the bones no marker rides on weighed as seen whole: ``unmarked_weights``)."""
-        seen = _seen_share(observation)
+        (Eq. 4) first, then the keypoint term where there are keypoints."""
         data = DataTerm(
             self.model,
             self.space,
@@ -436,25 +434,21 @@ class Tracker:
             observed=observed,
             index=self.index,
             timings=timings,
-            bone_weights=None if keypoints is None else self._unmarked(seen),
         )
         if keypoints is None:
             return [data]
         balance = Balance(
-            lambda: data.unweighted,
+            lambda: float(data.pairs.weight.sum()),
             self._surface_noise(data, start),
             self.model.n_parts,
             self._keypoint_noise(),
-            seen,
+            _seen_share(observation),
             data.rows,
         )
         term = KeypointTerm(
             self.space, self.markers, self.views, keypoints, balance, self.options.keypoints
         )
         return [data, term]
-
-    def _unmarked(self, seen: float) -> np.ndarray:
-        return unmarked_weights(self.markers, self.model.n_parts, seen)
 
     def _starts(self) -> list[tuple[str, Pose]]:
         """Where to start the fit: the prediction, if there is one, then the previous pose,

@@ -5,12 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from tracking.errors import TrackingError
 from tracking.keypoints import KeypointFrame, KeypointViews, carrying_bones, place_markers
 from tracking.observation import Observation
-from tracking.pose import Pose
 from tracking.terms.data import DataTerm
 from tracking.terms.keypoints import Balance, KeypointOptions, KeypointTerm
 from tracking.tracker import Tracker, TrackOptions
@@ -187,35 +185,6 @@ def test_keypoints_hold_a_limb_the_surface_lost(apart):
     assert move > 0.2
     assert tip["surface"] > 0.25 * move, (move, tip)
     assert tip["keypoints"] < 0.005, (move, tip)
-
-
-@pytest.mark.parametrize("turn", [0.3, 0.6])
-def test_a_bone_no_marker_rides_on_keeps_to_its_surface(apart, turn):
-    """paper-cg's middle arm (B) carries no marker: the landmarks of its ends' neighbours are
-    15 cm off their joints, fixed in the world (a detector's hips sit above the joints), and
-    four views of 4 px noise see them, while the surface is seen by no two cameras (the
-    keypoints then weigh 100 times the balance). With arms B and C turned about the line
-    from j1 to j3, j2 moves 10-20 cm; B's surface, weighed as if seen whole, places it within
-    2 cm. Measured: 0.4 and 1.4 cm; as a marked bone's, 12.2 and 11.1 cm."""
-    space, rest = apart.space, apart.space.rest()
-    joints = space.skeleton.positions
-    axis = (joints[3] - joints[1]) / np.linalg.norm(joints[3] - joints[1])
-    rotations = rest.rotations.copy()
-    rotations[1:] = Rotation.from_rotvec(turn * axis).as_matrix() @ rotations[1:]
-    truth = Pose(rest.root, rotations)
-    marked, shift = np.array([0, 1, 3]), np.array([0.0, 0.0, 0.15])
-    markers = place_markers(space.skeleton, marked, joints[marked] + shift, np.full(3, 0.1))
-    views = ring_views(4)
-    tracker = Tracker(apart.model, TrackOptions(method="icp"), markers=markers, views=views)
-    unseen = -1.0  # no two cameras
-    tracker.step(
-        apart.observe(apart.surface(rest), unseen), detections(views, joints[marked] + shift)
-    )
-    moved = space.joints(truth)
-    seen = detections(views, moved[marked] + shift, 4.0, seed=2)
-    result = tracker.step(apart.observe(apart.surface(truth), unseen), seen)
-    assert np.linalg.norm(moved[2] - joints[2]) > 0.1
-    assert np.linalg.norm(result.joints[2] - moved[2]) < 0.02
 
 
 def test_keypoints_are_checked():

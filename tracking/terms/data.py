@@ -43,7 +43,7 @@ class Pairs:
         model: ``(K,) int64`` model vertex of each pair.
         target: ``(K, 3) float64`` observed point, metres; ``normal``: its ``(K, 3)`` normal
             (point-to-plane only, else ``None``).
-        weight: ``(K,) float64`` ``rho_c rho_p / (R_c R_p)`` times its bone's weight.
+        weight: ``(K,) float64`` ``rho_c rho_p / (R_c R_p)``.
         bounds: ``(B + 1,) int64``: the pairs of bone ``b`` are ``bounds[b]:bounds[b + 1]``.
     """
 
@@ -80,8 +80,6 @@ class DataTerm:
             here if ``None``).
         index: builds a nearest-neighbour index over ``(N, 3)`` points.
         timings: where the time of the searches and of the Jacobian is added up.
-        bone_weights: ``(B,) float64`` multiplies the pairs of each bone (``None``: 1), for
-            what else the solver is given about the bones (:mod:`tracking.terms.keypoints`).
     """
 
     def __init__(
@@ -96,7 +94,6 @@ class DataTerm:
         observed: NeighbourIndex | None = None,
         index: Callable[[np.ndarray], NeighbourIndex] = KnnIndex,
         timings: Timings | None = None,
-        bone_weights: np.ndarray | None = None,
     ):
         if metric == "point-to-plane" and observation.normals is None:
             raise TrackingError("point-to-plane needs normals on the observed mesh")
@@ -117,10 +114,7 @@ class DataTerm:
             np.ones(n_observed) if reliability is None else reliability.rho(observation.zncc)
         )
         self.rho_c = np.ones(len(self._model_rows))
-        self.bone_weights = np.ones(model.n_parts) if bone_weights is None else bone_weights
         self.pairs: Pairs | None = None
-        # The pairs' weight before the bone weights, at the last refresh.
-        self.unweighted = 0.0
 
     def refresh(self, pose: Pose) -> None:
         """Re-find ``u_v`` and ``v_u`` and recompute rho_c at ``pose``."""
@@ -141,8 +135,6 @@ class DataTerm:
         bones = self.model.parts[model]
         order = np.argsort(bones, kind="stable")
         normals = self.observation.normals
-        self.unweighted = float(weight.sum())
-        weight = weight * self.bone_weights[bones]
         self.pairs = Pairs(
             model=model[order],
             target=self.observation.points[target[order]],

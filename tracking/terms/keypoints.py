@@ -26,13 +26,6 @@ views that detect marker ``k``,
 ``lambda_k = weight W_d sigma_d^2 k / (2 B c sigma_k^2 V_k)``: where the surface is noisy or
 unseen (few cameras) the keypoints count for more, where it is exact for less.
 
-A bone no marker rides on (the lower and upper torso: the hips, shoulders and head are marked,
-the chest is not) has nothing but the surface to place it, so its pairs are weighed as if its
-surface were seen whole (:func:`unmarked_weights`): else the keypoints' small pull on it
-decides it, through the tilt of the pelvis about the hips, which moves the hips' landmarks
-little and the chest much (on a CMU crouch seen by four views the chest went 13 cm behind the
-true one while the hips and shoulders stayed within 1-2 cm).
-
 Jacobian: the marker moves with its bone's twist, ``dm = [I, -[m]_x] P_b delta``; the camera
 point ``y = R_v m + t_v`` projects with ``d pi = [[1/z, 0, -x/z^2], [0, 1/z, -y/z^2]] dy``.
 """
@@ -85,14 +78,6 @@ class KeypointOptions:
             robust=positive(1000),
             floor_px=positive(1000),
         )
-
-
-def unmarked_weights(markers: Markers, n_bones: int, seen: float) -> np.ndarray:
-    """``(B,) float64`` the data term's weight of each bone's pairs: 1 where a marker rides
-    on the bone, ``1 / seen`` (``seen`` taken as at least :data:`MIN_SEEN`) where none does."""
-    weights = np.full(n_bones, 1 / max(seen, MIN_SEEN))
-    weights[markers.bones] = 1.0
-    return weights
 
 
 @dataclass(frozen=True)
