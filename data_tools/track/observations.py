@@ -15,13 +15,14 @@ from data_tools.errors import CaptureError
 from recon.errors import ReconError
 from recon.mesh import Mesh
 from recon.mesh_io import read_ply
+from tracking.capsules import segment_distances
 from tracking.errors import TrackingError
 from tracking.model import SkinBoneModel, build_model
 from tracking.neighbours import KnnIndex
 from tracking.observation import Observation
 from tracking.pose import Pose, PoseSpace
 from tracking.skeleton import Skeleton
-from tracking.template import TemplateOptions
+from tracking.template import TemplateOptions, away_from_body
 from tracking.tracker import METHODS, TrackOptions
 
 
@@ -98,16 +99,23 @@ def near_the_subject(
     mesh: Mesh, model: SkinBoneModel, pose: Pose, space: PoseSpace | None = None
 ) -> Mesh:
     """``mesh`` without its connected parts of which no vertex comes within a tenth of the
-    model's size (:data:`REACH_SHARE`) of the model posed at ``pose`` (the previous frame's);
-    unchanged when that would leave nothing."""
+    model's size (:data:`REACH_SHARE`) of the model posed at ``pose`` (the previous frame's),
+    nor those of which most vertices are away from the body (farther than a quarter of the
+    stature from every bone posed at ``pose``: :func:`tracking.template.away_from_body`), as
+    the phantom of two facing views that reaches the body from a metre away, but for the part
+    with the most vertices within reach; unchanged when that would leave nothing."""
     labels = connected_parts(mesh)
     space = space or PoseSpace(model.skeleton)
     posed, _ = model.posed(*space.bone_transforms(pose))
     _, distance = KnnIndex(posed).nearest(mesh.vertices)
     size = float(np.linalg.norm(model.vertices.max(axis=0) - model.vertices.min(axis=0)))
-    near = np.zeros(labels.max() + 1, bool)
-    near[labels[distance <= REACH_SHARE * size]] = True
-    keep = near[labels]
+    parts = labels.max() + 1
+    reached = np.bincount(labels[distance <= REACH_SHARE * size], minlength=parts)
+    bones = space.joints(pose)[model.skeleton.bones]
+    away = away_from_body(model.skeleton, segment_distances(mesh.vertices, bones))
+    phantom = np.bincount(labels, weights=away, minlength=parts) > 0.5 * np.bincount(labels)
+    phantom[np.argmax(reached)] = False  # the part most of the body is on stays, whatever else
+    keep = ((reached > 0) & ~phantom)[labels]
     if keep.all() or not keep.any():
         return mesh
     return mesh.submesh(keep[mesh.faces].all(axis=1))

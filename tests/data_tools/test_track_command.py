@@ -154,17 +154,20 @@ def test_missing_meshes_are_one_line_errors(capture, tmp_path, capsys):
     )
 
 
-def test_a_phantom_part_away_from_the_body_is_not_fitted(capture, tmp_path, capsys):
-    """Frames 1-2 carry a second part, a capsule 0.3 m beside the body's box (the phantom
-    volume a few cameras' hull adds): left out, the track stays on the true joints."""
+def tracked_with_phantom(capture, tmp_path, gap: float, length: float, radius: float):
+    """Per-frame joint errors ``(F,)`` (in model edges) of `mvcap track` on the capture's
+    meshes where frames 1-2 carry a second part: a capsule ``length`` metres long along x,
+    ``radius`` thick, starting ``gap`` metres beside the body's box."""
     meshes = tmp_path / "meshes"
     shutil.copytree(capture / "meshes", meshes)
     for frame in FRAMES[1:]:
         mesh = read_ply(meshes / f"{frame}.ply")
-        centre = mesh.vertices.mean(axis=0)
-        centre[0] = mesh.vertices[:, 0].max() + 0.4
-        points, faces = capsule_mesh(centre - [0, 0, 0.15], centre + [0, 0, 0.15], 0.1, 0.01)
-        normals = points - centre
+        start = mesh.vertices.mean(axis=0)
+        start[0] = mesh.vertices[:, 0].max() + gap + radius
+        axis = np.array([length, 0.0, 0.0])
+        points, faces = capsule_mesh(start, start + axis, radius, 0.01)
+        along = np.clip((points - start) @ axis / (axis @ axis), 0, 1)
+        normals = points - (start + along[:, None] * axis)
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         zncc = np.full(len(points) + mesh.n_vertices, 0.9, dtype=np.float32)
         both = Mesh(
@@ -179,5 +182,20 @@ def test_a_phantom_part_away_from_the_body_is_not_fitted(capture, tmp_path, caps
     track = read_track(out / "track.json")
     truth = read_track(capture / "ground_truth" / "joints.json")
     edge = json.loads((out / "track.json").read_text())["tracker"]["model_edge_m"]
-    error = np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1)
-    assert np.all(error < 0.002 * edge), error  # measured at most 0.0008 edges, as without it
+    return np.linalg.norm(track.positions - truth.positions, axis=2).mean(axis=1) / edge
+
+
+def test_a_phantom_part_away_from_the_body_is_not_fitted(capture, tmp_path):
+    """Frames 1-2 carry a second part, a capsule 0.3 m beside the body's box (the phantom
+    volume a few cameras' hull adds): left out, the track stays on the true joints."""
+    error = tracked_with_phantom(capture, tmp_path, 0.3, 0.3, 0.1)
+    assert np.all(error < 0.002), error  # measured at most 0.0008 edges, as without it
+
+
+def test_a_phantom_part_that_reaches_the_body_is_not_fitted(capture, tmp_path):
+    """The phantom of two facing views: a rod 2.5 m long from 5 cm beside the body's box,
+    most of it farther than a quarter of the stature from every bone. Left out, the track
+    stays on the true joints; kept (it comes within reach of the body), it pulled the track
+    off by 63-65 model edges (the code before)."""
+    error = tracked_with_phantom(capture, tmp_path, 0.05, 2.5, 0.05)
+    assert np.all(error < 0.002), error
