@@ -123,7 +123,7 @@ def fit_body(
     vertices: np.ndarray,
     distances: np.ndarray,
     trusted: np.ndarray,
-    reach: float = 1.0,
+    reach: float = TemplateOptions.apart_radii,
 ) -> FittedBody:
     """Capsule radii measured on a mesh.
 
